@@ -1,0 +1,43 @@
+"""ivrkit: a headless two-camera robot-arm world for a first course in vision and robotics.
+
+The data flows through the modules in this order::
+
+    sim (world, robot, targets) -> camera (pinhole model) -> vision (pixels -> 3-D)
+    -> kinematics (SymPy FK, Jacobian) -> control (closed loop, null space)
+    -> plots / widgets (display only) -> coursework / grading (instructor side)
+
+Conventions, used everywhere in the kit:
+
+- frames: the world frame is the robot base frame, origin at the yellow sphere's centre, z up;
+- positions in metres, angles in radians, time in simulated seconds;
+- images are ``(H, W, 3) uint8`` RGB arrays; pixels are ``uv`` with u to the right, v down and
+  pixel centres at integer coordinates;
+- point sets are ``(n, 3)`` arrays, one point a row.
+
+Submodules are imported on first use, so ``import ivrkit`` stays light: it never imports
+matplotlib, ipywidgets or Jupyter.
+
+>>> import ivrkit
+>>> ivrkit.world.LINK_LENGTHS
+(2.5, 3.5, 3.0)
+"""
+
+import importlib
+
+from ivrkit.camera import Camera
+from ivrkit.sim import Sim, SimConfig, Truth
+
+__all__ = ["Camera", "Sim", "SimConfig", "Truth"]
+__version__ = "0.1.0"
+
+_SUBMODULES = {
+    "world", "trajectories", "camera", "sim", "recorder", "vision", "kinematics", "control",
+    "plots", "widgets", "coursework", "grading", "bench", "templates",
+}
+
+
+def __getattr__(name):
+    # PEP 562: `ivrkit.vision` and friends load on first access.
+    if name in _SUBMODULES:
+        return importlib.import_module(f"ivrkit.{name}")
+    raise AttributeError(f"module 'ivrkit' has no attribute {name!r}")

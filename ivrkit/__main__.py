@@ -1,0 +1,46 @@
+"""The ``ivrkit`` command line: ``python -m ivrkit COMMAND ...``.
+
+Commands (each lives in its own module, imported only when it runs):
+
+- ``release SOLUTIONS NOTEBOOKS``: write the student notebooks from the instructor's solutions;
+- ``grade SUBMISSION.ipynb ...``: grade submissions against the solutions' tests;
+- ``templates``: render the template images for target detection into ``templates/``;
+- ``bench``: measure accuracy and speed on this machine.
+"""
+
+import argparse
+import importlib
+import sys
+
+# command -> (module, one-line help). Each module has add_arguments(parser) and run(args) -> int.
+COMMANDS = {
+    "release": ("ivrkit.coursework", "write student notebooks from the solution notebooks"),
+    "grade": ("ivrkit.grading", "grade submissions against the solution notebooks' tests"),
+    "templates": ("ivrkit.templates", "render the template images for target detection"),
+    "bench": ("ivrkit.bench", "measure accuracy and speed on this machine"),
+}
+
+
+def build_parser(modules=None):
+    """Return the argument parser, with one sub-command per entry of ``COMMANDS``."""
+    parser = argparse.ArgumentParser(prog="ivrkit", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module_name, help_text) in COMMANDS.items():
+        if modules is not None and name not in modules:
+            continue
+        module = importlib.import_module(module_name)
+        module.add_arguments(sub.add_parser(name, help=help_text, description=help_text))
+    return parser
+
+
+def main(argv=None):
+    """Run one ivrkit command and return its exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = [argv[0]] if argv and argv[0] in COMMANDS else None
+    args = build_parser(chosen).parse_args(argv)
+    module = importlib.import_module(COMMANDS[args.command][0])
+    return module.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
