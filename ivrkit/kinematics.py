@@ -1,0 +1,412 @@
+"""Forward kinematics and the Jacobian of the arm, derived once with SymPy.
+
+The arm is a chain of four revolute joints; :data:`CHAIN` describes it as data. Walking the
+chain from the base composes one rotation per joint and one translation per link:
+
+.. math::
+
+    R = R_z(q_1)\\,R_x(q_2)\\,R_y(q_3), \\qquad
+    \\mathrm{FK}(q) = \\begin{pmatrix}0\\\\0\\\\2.5\\end{pmatrix}
+        + R\\begin{pmatrix}0\\\\0\\\\3.5\\end{pmatrix}
+        + R\\,R_x(q_4)\\begin{pmatrix}0\\\\0\\\\3\\end{pmatrix}
+
+SymPy derives the expressions once (:func:`symbolic_fk`, :func:`symbolic_jacobian`); they are
+turned into numpy functions once (``lambdify``) and the numeric functions
+(:func:`forward_kinematics`, :func:`jacobian`, :func:`joint_positions`) never touch SymPy again,
+so control loops can call them at every tick.
+
+Conventions: world frame = robot base frame (origin at the yellow sphere's centre, z up), metres,
+radians; joint vectors ``q`` are ``(4,)`` (or ``(n, 4)`` rows), points ``(3,)`` (or ``(n, 3)``).
+The points of the arm are named after the spheres that mark them: ``yellow`` (joint 1, the
+origin), ``blue`` (joints 2 and 3), ``green`` (joint 4) and ``red`` (the end effector).
+
+>>> from ivrkit import kinematics
+>>> kinematics.forward_kinematics([0, 0, 0, 0])
+array([0., 0., 9.])
+"""
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from ivrkit import world
+from ivrkit._checks import check_array, check_joints
+
+#: The joint variables q1..q4 (real SymPy symbols) used in every symbolic expression.
+JOINT_SYMBOLS = sympy.symbols("q1:5", real=True)
+
+#: Names of the points on the arm, from the base out (the spheres that mark them).
+POINT_NAMES = world.SPHERE_COLOURS
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One revolute joint of the chain.
+
+    Attributes
+    ----------
+    axis : {"x", "y", "z"}
+        Rotation axis, in the frame of the joint before it.
+    offset : (3,) float, m
+        Translation from the previous joint to this one, in the previous joint's frame.
+    limits : (2,) float, radians
+        Lower and upper joint limit.
+    point : str
+        Name of the sphere centred on this joint (``""`` if it shares the previous one's).
+    """
+
+    axis: str
+    offset: tuple
+    limits: tuple
+    point: str
+
+
+def _build_chain():
+    l1, l2, _ = world.LINK_LENGTHS
+    names = "xyz"
+    axes = [names[int(np.argmax(axis))] for axis in world.JOINT_AXES]
+    offsets = [(0.0, 0.0, 0.0), (0.0, 0.0, l1), (0.0, 0.0, 0.0), (0.0, 0.0, l2)]
+    points = ["yellow", "blue", "", "green"]
+    return tuple(Joint(axis, offset, tuple(float(v) for v in limits), point)
+                 for axis, offset, limits, point in zip(axes, offsets, world.JOINT_LIMITS, points))
+
+
+#: The arm as data: joint 1 about z at the origin; joints 2 (x) and 3 (y) at the top of link 1;
+#: joint 4 (x) at the end of link 2. Numbers come from :mod:`ivrkit.world`.
+CHAIN = _build_chain()
+
+#: The end effector's offset from joint 4 along link 3, in joint 4's frame, m.
+END_EFFECTOR_OFFSET = (0.0, 0.0, float(world.LINK_LENGTHS[2]))
+
+
+def rotation(axis, angle):
+    """Return the SymPy matrix rotating by ``angle`` about the coordinate ``axis``.
+
+    .. math::
+
+        R_x(\\theta) = \\begin{pmatrix}1&0&0\\\\0&\\cos\\theta&-\\sin\\theta\\\\
+        0&\\sin\\theta&\\cos\\theta\\end{pmatrix}
+
+    and likewise for ``y`` and ``z`` (active rotations, right-hand rule).
+
+    Parameters
+    ----------
+    axis : {"x", "y", "z"}
+    angle : sympy expression or number, radians
+
+    Returns
+    -------
+    sympy.Matrix (3, 3)
+
+    Raises
+    ------
+    ValueError
+        If ``axis`` is not one of ``"x"``, ``"y"``, ``"z"``.
+
+    >>> rotation("z", sympy.pi / 2) * sympy.Matrix([1, 0, 0])
+    Matrix([
+    [0],
+    [1],
+    [0]])
+    """
+    if axis not in ("x", "y", "z"):
+        raise ValueError(f"axis must be one of ('x', 'y', 'z'), got {axis!r}")
+    c, s = sympy.cos(angle), sympy.sin(angle)
+    if axis == "x":
+        return sympy.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return sympy.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return sympy.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _exact(vector):
+    # Rationals (7/2, not 3.5) so that SymPy's simplification is exact.
+    return sympy.Matrix([sympy.nsimplify(v) for v in vector])
+
+
+@functools.lru_cache(maxsize=None)
+def _symbolic_points():
+    position = sympy.zeros(3, 1)
+    orientation = sympy.eye(3)
+    points = {}
+    for joint, q in zip(CHAIN, JOINT_SYMBOLS):
+        position = position + orientation * _exact(joint.offset)
+        orientation = orientation * rotation(joint.axis, q)
+        if joint.point:
+            points[joint.point] = position
+    points["red"] = position + orientation * _exact(END_EFFECTOR_OFFSET)
+    return {name: sympy.ImmutableMatrix(sympy.expand(p)) for name, p in points.items()}
+
+
+def symbolic_joint_positions():
+    """Return the symbolic position of every sphere centre on the arm.
+
+    Returns
+    -------
+    dict
+        ``{"yellow", "blue", "green", "red"}`` -> sympy Matrix (3, 1) in ``q1..q4``, metres.
+
+    >>> symbolic_joint_positions()["blue"].T
+    Matrix([[0, 0, 5/2]])
+    """
+    return {name: sympy.Matrix(p) for name, p in _symbolic_points().items()}
+
+
+def symbolic_fk():
+    """Return the end effector's position as a SymPy expression in ``q1..q4``.
+
+    Derived by walking :data:`CHAIN` (see the module docstring for the formula); computed once
+    and cached, so calling it again is cheap.
+
+    Returns
+    -------
+    sympy.Matrix (3, 1), metres
+
+    >>> fk = symbolic_fk()
+    >>> fk.subs({q: 0 for q in JOINT_SYMBOLS}).T
+    Matrix([[0, 0, 9]])
+    """
+    return sympy.Matrix(_symbolic_points()["red"])
+
+
+@functools.lru_cache(maxsize=None)
+def _symbolic_jacobians():
+    q = sympy.Matrix(JOINT_SYMBOLS)
+    return {name: sympy.ImmutableMatrix(sympy.Matrix(p).jacobian(q))
+            for name, p in _symbolic_points().items()}
+
+
+def symbolic_jacobian():
+    """Return the Jacobian of :func:`symbolic_fk` with respect to ``q1..q4``.
+
+    .. math::
+
+        J(q) = \\frac{\\partial\\,\\mathrm{FK}(q)}{\\partial q}, \\qquad
+        J_{ij} = \\frac{\\partial x_i}{\\partial q_j}
+
+    Returns
+    -------
+    sympy.Matrix (3, 4), metres per radian
+
+    >>> symbolic_jacobian()[2, 0]  # joint 1 turns about z: it cannot change the height
+    0
+    """
+    return sympy.Matrix(_symbolic_jacobians()["red"])
+
+
+def _lambdify_rows(matrix):
+    """Turn a SymPy matrix into ``f(q)`` for ``q`` of shape ``(n, 4)`` -> ``(n, *matrix.shape)``."""
+    function = sympy.lambdify(JOINT_SYMBOLS, list(matrix), modules="numpy", cse=True)
+    shape = matrix.shape
+
+    def evaluate(q):
+        entries = function(*q.T)
+        rows = np.stack(np.broadcast_arrays(*entries, q[:, 0]), axis=-1)[:, :-1]
+        return rows.reshape((len(q),) + shape)
+
+    return evaluate
+
+
+@functools.lru_cache(maxsize=None)
+def _numeric():
+    points = _symbolic_points()
+    jacobians = _symbolic_jacobians()
+    return ({name: _lambdify_rows(p[:, 0]) for name, p in points.items()},
+            {name: _lambdify_rows(j) for name, j in jacobians.items()})
+
+
+def _fk(q):
+    """FK for already-checked ``(n, 4)`` angles -> ``(n, 3)``; the inner-loop version."""
+    return _numeric()[0]["red"](q).reshape(len(q), 3)
+
+
+def _jacobian(q):
+    """Jacobian for already-checked ``(n, 4)`` angles -> ``(n, 3, 4)``."""
+    return _numeric()[1]["red"](q)
+
+
+def _points(q):
+    """All sphere centres for checked ``(n, 4)`` angles -> ``(n, 4, 3)``, base to end effector."""
+    functions = _numeric()[0]
+    return np.stack([functions[name](q).reshape(len(q), 3) for name in POINT_NAMES], axis=1)
+
+
+def _point_jacobians(q):
+    """Jacobians of all sphere centres for checked ``(n, 4)`` angles -> ``(n, 4, 3, 4)``."""
+    functions = _numeric()[1]
+    return np.stack([functions[name](q) for name in POINT_NAMES], axis=1)
+
+
+def check_q(q, *, name="q", limits=True):
+    """Return joint angles as a float array, ``(4,)`` or ``(n, 4)``, and whether one was given.
+
+    Parameters
+    ----------
+    q : (4,) or (n, 4) array_like, radians
+    name : str
+        The parameter's name, for error messages.
+    limits : bool
+        Whether to insist on :data:`ivrkit.world.JOINT_LIMITS`.
+
+    Returns
+    -------
+    q : (n, 4) float, radians
+    single : bool
+        True if one ``(4,)`` vector was given.
+
+    Raises
+    ------
+    ValueError
+        On a wrong shape, NaN or infinite angles, or (with ``limits``) angles outside the limits.
+
+    >>> check_q([0, 0, 0, 0])
+    (array([[0., 0., 0., 0.]]), True)
+    >>> check_q([0, 2, 0, 0])
+    Traceback (most recent call last):
+    ...
+    ValueError: q[1]=2 is outside joint 2's limits [-1.571, 1.571]
+    """
+    array = np.asarray(q, dtype=float) if not isinstance(q, (str, bytes)) else q
+    single = getattr(array, "ndim", None) == 1
+    rows = check_array(name, q, (4,))[None, :] if single else check_array(name, q, (None, 4))
+    if limits:
+        for i, row in enumerate(rows):
+            rows[i] = check_joints(name if single else f"{name}[{i}]", row, world.JOINT_LIMITS)
+    return rows, single
+
+
+def forward_kinematics(q):
+    """Return the end effector's position for joint angles ``q``.
+
+    .. math::
+
+        \\mathrm{FK}(q) = (0, 0, 2.5)^T + R_z(q_1) R_x(q_2) R_y(q_3)
+        \\left[(0, 0, 3.5)^T + R_x(q_4)(0, 0, 3)^T\\right]
+
+    Parameters
+    ----------
+    q : (4,) or (n, 4) float, radians
+        Joint angles within :data:`ivrkit.world.JOINT_LIMITS`.
+
+    Returns
+    -------
+    (3,) or (n, 3) float, m
+
+    Raises
+    ------
+    ValueError
+        If ``q`` has the wrong shape, is not finite, or leaves the joint limits.
+
+    >>> forward_kinematics([0, np.pi / 2, 0, 0]).round(6)  # joint 2 tips the arm towards -y
+    array([ 0. , -6.5,  2.5])
+    """
+    rows, single = check_q(q)
+    x = _fk(rows)
+    return x[0] if single else x
+
+
+def jacobian(q):
+    """Return the end effector's Jacobian ``dFK/dq`` at joint angles ``q``.
+
+    .. math::
+
+        J(q) = \\frac{\\partial\\,\\mathrm{FK}(q)}{\\partial q} \\in \\mathbb{R}^{3\\times 4},
+        \\qquad \\dot x = J(q)\\,\\dot q
+
+    Parameters
+    ----------
+    q : (4,) or (n, 4) float, radians
+
+    Returns
+    -------
+    (3, 4) or (n, 3, 4) float, m/rad
+
+    Raises
+    ------
+    ValueError
+        If ``q`` has the wrong shape, is not finite, or leaves the joint limits.
+
+    >>> jacobian([0, 0, 0, 0]) + 0.0  # at q = 0 joint 2 swings the tip to -y, joint 3 to +x
+    array([[ 0. ,  0. ,  6.5,  0. ],
+           [ 0. , -6.5,  0. , -3. ],
+           [ 0. ,  0. ,  0. ,  0. ]])
+    """
+    rows, single = check_q(q)
+    j = _jacobian(rows)
+    return j[0] if single else j
+
+
+def joint_positions(q):
+    """Return the centre of every sphere on the arm for joint angles ``q``.
+
+    Parameters
+    ----------
+    q : (4,) or (n, 4) float, radians
+
+    Returns
+    -------
+    dict
+        ``{"yellow", "blue", "green", "red"}`` -> (3,) or (n, 3) float, m; ``red`` is the end
+        effector, the same as :func:`forward_kinematics`.
+
+    Raises
+    ------
+    ValueError
+        If ``q`` has the wrong shape, is not finite, or leaves the joint limits.
+
+    >>> joint_positions([0, 0, 0, 0])["green"]
+    array([0., 0., 6.])
+    """
+    rows, single = check_q(q)
+    points = _points(rows)
+    return {name: points[0, i] if single else points[:, i] for i, name in enumerate(POINT_NAMES)}
+
+
+def arm_points(q, *, per_link=4):
+    """Return points spread along links 2 and 3 and their Jacobians.
+
+    The links are straight, so a point a fraction ``s`` along the link from ``a`` to ``b`` is
+    :math:`p = (1 - s)\\,a + s\\,b` with Jacobian :math:`(1 - s)\\,J_a + s\\,J_b`.
+
+    Parameters
+    ----------
+    q : (4,) float, radians
+    per_link : int
+        Number of points per link, evenly spaced from its start (exclusive) to its end
+        (inclusive); the end effector is the last point.
+
+    Returns
+    -------
+    points : (2 * per_link, 3) float, m
+    jacobians : (2 * per_link, 3, 4) float, m/rad
+
+    Raises
+    ------
+    ValueError
+        If ``q`` is not a valid ``(4,)`` joint vector or ``per_link`` < 1.
+
+    >>> points, jacobians = arm_points([0, 0, 0, 0], per_link=2)
+    >>> points[:, 2]
+    array([4.25, 6.  , 7.5 , 9.  ])
+    """
+    rows, single = check_q(q)
+    if not single:
+        raise ValueError(f"q must have shape (4,), got {rows.shape}")
+    if int(per_link) != per_link or per_link < 1:
+        raise ValueError(f"per_link must be a positive integer, got {per_link!r}")
+    return _arm_points(rows[0], int(per_link))
+
+
+def _arm_points(q, per_link):
+    """:func:`arm_points` for an already-checked ``(4,)`` ``q``."""
+    points = _points(q[None, :])[0]
+    jacobians = _point_jacobians(q[None, :])[0]
+    s = np.arange(1, per_link + 1) / per_link
+    out_points, out_jacobians = [], []
+    for start, end in ((1, 2), (2, 3)):  # blue -> green, green -> red
+        out_points.append((1 - s)[:, None] * points[start] + s[:, None] * points[end])
+        out_jacobians.append((1 - s)[:, None, None] * jacobians[start]
+                             + s[:, None, None] * jacobians[end])
+    return np.concatenate(out_points), np.concatenate(out_jacobians)

@@ -1,0 +1,368 @@
+"""The simulated world: the 4-joint arm, the orange sphere and box, two cameras, one pybullet client.
+
+:class:`Sim` owns a pybullet physics client in DIRECT mode (no display, CPU rendering) and passes
+its client id to every call, so two ``Sim`` objects in one process never interfere. Physics runs
+at 240 Hz with gravity; the joints are driven by position motors with finite gains and force
+limits, so the arm lags a moving command a little, as Gazebo's position controllers did.
+
+Determinism: the same sequence of calls gives the same pixels and the same numbers.
+
+>>> import ivrkit
+>>> with ivrkit.Sim(image_size=64) as sim:
+...     sim.set_joints([0.0, 0.5, 0.0, 0.0])
+...     sim.step(0.5)
+...     images = sim.render()
+...     truth = sim.truth()
+>>> images[0].shape, images[0].dtype, truth.t
+((64, 64, 3), dtype('uint8'), 0.5)
+"""
+
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from typing import Literal
+
+import numpy as np
+import pybullet
+
+from ivrkit import trajectories, world
+from ivrkit._checks import check_array, check_choice, check_int, check_joints, check_number
+from ivrkit.camera import default_cameras
+
+LIGHTING_MODES = ("fixed", "varying")
+
+# Link indices in the URDF (a child link's index is its joint's index).
+_JOINTS = (0, 1, 2, 3)
+_SPHERE_LINKS = {"blue": 1, "green": 3, "red": 4}
+_PART_LINKS = {-1: "yellow", 0: "link1", 1: "blue", 2: "link2", 3: "link3", 4: "red"}
+
+
+def urdf_path(name):
+    """Path of one of the kit's URDF files: ``"robot"``, ``"target_sphere"`` or ``"box"``."""
+    check_choice("name", name, ("robot", "target_sphere", "box"))
+    return str(resources.files("ivrkit") / "data" / "urdf" / f"{name}.urdf")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Parameters of the simulated world.
+
+    Parameters
+    ----------
+    image_size : int, pixels
+        Width and height of both camera images.
+    lighting : {"fixed", "varying"}
+        ``"varying"`` sweeps the ambient light between 0.1 and 0.7 with simulated time
+        (:func:`ivrkit.trajectories.ambient_light`), as the original world did.
+    physics_hz : int
+        Physics steps per simulated second.
+    position_gain, velocity_gain : float
+        Gains of pybullet's position motors (its ``positionGain``/``velocityGain``).
+    max_torque : (4,) float, newton metres
+        Force limit of each joint motor.
+    ambient, diffuse, specular : float
+        Light coefficients of the ``"fixed"`` lighting (``ambient`` is swept when varying).
+    light_direction : (3,) float
+        Direction towards the light, world frame.
+    """
+
+    image_size: int = 800
+    lighting: Literal["fixed", "varying"] = "fixed"
+    physics_hz: int = 240
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    max_torque: tuple = (400.0, 400.0, 400.0, 200.0)
+    ambient: float = 0.5
+    diffuse: float = 0.5
+    specular: float = 0.05
+    light_direction: tuple = (1.0, -1.0, 2.0)
+
+    def __post_init__(self):
+        check_int("image_size", self.image_size, low=16, high=4096)
+        check_choice("lighting", self.lighting, LIGHTING_MODES)
+        check_int("physics_hz", self.physics_hz, low=60, high=10000)
+        for name in ("position_gain", "velocity_gain", "ambient", "diffuse", "specular"):
+            check_number(name, getattr(self, name), low=0)
+        torque = check_array("max_torque", self.max_torque, (4,))
+        if np.any(torque <= 0):
+            raise ValueError(f"max_torque must be positive, got {tuple(torque)}")
+        object.__setattr__(self, "max_torque", tuple(float(x) for x in torque))
+        direction = check_array("light_direction", self.light_direction, (3,))
+        object.__setattr__(self, "light_direction", tuple(float(x) for x in direction))
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The simulator's ground truth at one instant (for tests and grading, never for vision).
+
+    Attributes
+    ----------
+    t : float, seconds
+    joints : (4,) float, radians
+        Measured joint angles (they lag the command a little).
+    command : (4,) float, radians
+        The joint position targets in force.
+    spheres : dict of str -> (3,) float, metres
+        Centres of the ``"yellow"``, ``"blue"``, ``"green"`` and ``"red"`` spheres.
+    end_effector : (3,) float, metres
+        The end effector (the red sphere's centre).
+    target, box : (3,) float, metres
+        Centres of the orange sphere and of the orange box.
+    """
+
+    t: float
+    joints: np.ndarray
+    command: np.ndarray
+    spheres: dict
+    end_effector: np.ndarray
+    target: np.ndarray
+    box: np.ndarray
+
+    def __repr__(self):
+        q = np.array2string(self.joints, precision=3, suppress_small=True)
+        ee = np.array2string(self.end_effector, precision=3, suppress_small=True)
+        return f"Truth(t={self.t:.3f}, joints={q}, end_effector={ee})"
+
+
+class Sim:
+    """The assignment's world in a pybullet client of its own.
+
+    Parameters
+    ----------
+    image_size : int, pixels
+        Width and height of both camera images (default 800).
+    lighting : {"fixed", "varying"}
+    **options
+        Further fields of :class:`SimConfig`, keyword only.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For a bad parameter; every method raises ValueError once the Sim is closed.
+
+    Examples
+    --------
+    >>> with Sim(image_size=64, lighting="varying") as sim:
+    ...     sim.command([0.0, 0.3, -0.2, 0.1])
+    ...     sim.step(1.0)
+    ...     q = sim.truth().joints
+    >>> bool(np.allclose(q, [0.0, 0.3, -0.2, 0.1], atol=0.02))
+    True
+    """
+
+    def __init__(self, image_size=800, lighting="fixed", **options):
+        self.config = SimConfig(image_size=image_size, lighting=lighting, **options)
+        self.cameras = default_cameras(self.config.image_size)
+        self._steps = 0
+        self._client = pybullet.connect(pybullet.DIRECT)
+        try:
+            self._build()
+        except BaseException:
+            pybullet.disconnect(physicsClientId=self._client)
+            self._client = None
+            raise
+
+    def _build(self):
+        client = self._client
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
+        pybullet.setTimeStep(1 / self.config.physics_hz, physicsClientId=client)
+        self._robot = pybullet.loadURDF(urdf_path("robot"), useFixedBase=True,
+                                        flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                                        physicsClientId=client)
+        self._target = pybullet.loadURDF(urdf_path("target_sphere"), physicsClientId=client)
+        self._box = pybullet.loadURDF(urdf_path("box"), physicsClientId=client)
+        self._view = [cam.gl_view_matrix() for cam in self.cameras]
+        self._projection = [cam.gl_projection_matrix(near=1.0, far=60.0) for cam in self.cameras]
+        self._command = np.zeros(4)
+        self._drive()
+        self._place_targets()
+
+    # -- the public API -------------------------------------------------------------------------
+
+    @property
+    def t(self):
+        """Simulated time in seconds."""
+        self._check_open()
+        return self._steps / self.config.physics_hz
+
+    @property
+    def closed(self):
+        """True once :meth:`close` has run."""
+        return self._client is None
+
+    def command(self, q):
+        """Set the joint position targets; the motors move the joints there over the next steps.
+
+        Parameters
+        ----------
+        q : (4,) float, radians
+            Targets for joints 1–4, each within its limits (``ivrkit.world.JOINT_LIMITS``).
+
+        Raises
+        ------
+        ValueError
+            If ``q`` has the wrong shape, is not finite or is outside the joint limits.
+        """
+        self._check_open()
+        self._command = check_joints("q", q, world.JOINT_LIMITS)
+        self._drive()
+
+    def set_joints(self, q):
+        """Place the joints at ``q`` at once (zero velocity) and hold them there.
+
+        Parameters
+        ----------
+        q : (4,) float, radians
+
+        Raises
+        ------
+        ValueError
+            If ``q`` has the wrong shape, is not finite or is outside the joint limits.
+        """
+        self._check_open()
+        self._command = check_joints("q", q, world.JOINT_LIMITS)
+        for joint, angle in zip(_JOINTS, self._command):
+            pybullet.resetJointState(self._robot, joint, angle, 0.0, physicsClientId=self._client)
+        self._drive()
+
+    def step(self, seconds):
+        """Advance the simulation by ``seconds`` (rounded to whole physics steps).
+
+        The target sphere and the box follow their trajectories in simulated time.
+
+        Parameters
+        ----------
+        seconds : float, >= 0
+
+        Raises
+        ------
+        ValueError
+            If ``seconds`` is negative or not finite.
+        """
+        self._check_open()
+        seconds = check_number("seconds", seconds, low=0)
+        for _ in range(round(seconds * self.config.physics_hz)):
+            pybullet.stepSimulation(physicsClientId=self._client)
+            self._steps += 1
+        self._place_targets()
+
+    def render(self):
+        """Render both cameras.
+
+        Returns
+        -------
+        images : tuple of two (H, W, 3) uint8 RGB arrays
+            Camera 1's image, then camera 2's.
+        """
+        self._check_open()
+        return tuple(self._render(i, pybullet.ER_NO_SEGMENTATION_MASK)[0] for i in range(2))
+
+    def segmentation(self):
+        """Which part of the world each pixel shows, per camera (for tests and grading only).
+
+        The vision pipeline never uses this: it works from the RGB images alone.
+
+        Returns
+        -------
+        masks : tuple of two dicts str -> (H, W) bool
+            Keys ``"yellow"``, ``"blue"``, ``"green"``, ``"red"`` (the spheres), ``"link1"``,
+            ``"link2"``, ``"link3"``, ``"target"`` and ``"box"``. The base disc counts as
+            ``"yellow"``'s body but not its pixels: a mask holds only its own colour's visual.
+        """
+        self._check_open()
+        flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
+        result = []
+        for i in range(2):
+            image, seg = self._render(i, flags)
+            body = seg & ((1 << 24) - 1)
+            link = (seg >> 24) - 1
+            masks = {name: (body == self._robot) & (link == index)
+                     for index, name in _PART_LINKS.items()}
+            # The base link holds the white disc and the yellow sphere, link 3 the green sphere
+            # and its cylinder: within those links, the sphere is the saturated pixels.
+            red, green, blue = (image[..., k].astype(int) for k in range(3))
+            saturated = np.maximum(red, np.maximum(green, blue)) > 2 * blue + 10
+            masks["yellow"] &= saturated
+            masks["green"] = masks["link3"] & (green > 2 * np.maximum(red, blue) + 10)
+            masks["link3"] &= ~masks["green"]
+            masks["target"] = body == self._target
+            masks["box"] = body == self._box
+            result.append(masks)
+        return tuple(result)
+
+    def truth(self):
+        """The simulator's ground truth now (see :class:`Truth`)."""
+        self._check_open()
+        client = self._client
+        states = pybullet.getJointStates(self._robot, _JOINTS, physicsClientId=client)
+        spheres = {"yellow": np.zeros(3)}
+        for colour, link in _SPHERE_LINKS.items():
+            state = pybullet.getLinkState(self._robot, link, computeForwardKinematics=True,
+                                          physicsClientId=client)
+            spheres[colour] = np.array(state[4])
+        return Truth(t=self.t, joints=np.array([s[0] for s in states]),
+                     command=self._command.copy(), spheres=spheres,
+                     end_effector=spheres["red"].copy(),
+                     target=trajectories.target_position(self.t),
+                     box=trajectories.box_position(self.t))
+
+    def close(self):
+        """Disconnect the pybullet client. Safe to call twice."""
+        if self._client is not None:
+            pybullet.disconnect(physicsClientId=self._client)
+            self._client = None
+
+    def __enter__(self):
+        self._check_open()
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown may have torn pybullet down already
+            pass
+
+    def __repr__(self):
+        state = "closed" if self.closed else f"t={self.t:.3f}"
+        return (f"Sim(image_size={self.config.image_size}, "
+                f"lighting={self.config.lighting!r}, {state})")
+
+    # -- inside ----------------------------------------------------------------------------------
+
+    def _check_open(self):
+        if self._client is None:
+            raise ValueError("sim is closed: create a new ivrkit.Sim (or use it inside `with`)")
+
+    def _drive(self):
+        config = self.config
+        pybullet.setJointMotorControlArray(
+            self._robot, _JOINTS, pybullet.POSITION_CONTROL,
+            targetPositions=self._command.tolist(), targetVelocities=[0.0] * 4,
+            positionGains=[config.position_gain] * 4, velocityGains=[config.velocity_gain] * 4,
+            forces=list(config.max_torque), physicsClientId=self._client)
+
+    def _place_targets(self):
+        t = self._steps / self.config.physics_hz
+        for body, position in ((self._target, trajectories.target_position(t)),
+                               (self._box, trajectories.box_position(t))):
+            pybullet.resetBasePositionAndOrientation(body, position.tolist(), (0, 0, 0, 1),
+                                                     physicsClientId=self._client)
+
+    def _ambient(self):
+        if self.config.lighting == "varying":
+            return trajectories.ambient_light(self._steps / self.config.physics_hz)
+        return self.config.ambient
+
+    def _render(self, camera, flags):
+        config = self.config
+        size = config.image_size
+        _, _, rgba, _, seg = pybullet.getCameraImage(
+            size, size, self._view[camera], self._projection[camera],
+            lightDirection=list(config.light_direction), lightAmbientCoeff=self._ambient(),
+            lightDiffuseCoeff=config.diffuse, lightSpecularCoeff=config.specular,
+            shadow=0, renderer=pybullet.ER_TINY_RENDERER, flags=flags,
+            physicsClientId=self._client)
+        image = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
+        return image, np.asarray(seg).reshape(size, size)
