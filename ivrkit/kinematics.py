@@ -13,7 +13,8 @@ chain from the base composes one rotation per joint and one translation per link
 SymPy derives the expressions once (:func:`symbolic_fk`, :func:`symbolic_jacobian`); they are
 turned into numpy functions once (``lambdify``) and the numeric functions
 (:func:`forward_kinematics`, :func:`jacobian`, :func:`joint_positions`) never touch SymPy again,
-so control loops can call them at every tick.
+so control loops can call them at every tick. :func:`workspace_distance` (from
+:mod:`ivrkit.workspace`) says how far a point lies outside the reachable workspace.
 
 Conventions: world frame = robot base frame (origin at the yellow sphere's centre, z up), metres,
 radians; joint vectors ``q`` are ``(4,)`` (or ``(n, 4)`` rows), points ``(3,)`` (or ``(n, 3)``).
@@ -33,6 +34,7 @@ import sympy
 
 from ivrkit import world
 from ivrkit._checks import check_array, check_joints
+from ivrkit.workspace import nearest_reachable, workspace_distance  # noqa: F401 (re-exported)
 
 #: The joint variables q1..q4 (real SymPy symbols) used in every symbolic expression.
 JOINT_SYMBOLS = sympy.symbols("q1:5", real=True)

@@ -68,9 +68,9 @@ class SimConfig:
     image_size: int = 800
     lighting: Literal["fixed", "varying"] = "fixed"
     physics_hz: int = 240
-    position_gain: float = 0.3
+    position_gain: float = 0.05
     velocity_gain: float = 1.0
-    max_torque: tuple = (400.0, 400.0, 400.0, 200.0)
+    max_torque: tuple = (600.0, 1500.0, 1500.0, 400.0)
     ambient: float = 0.5
     diffuse: float = 0.5
     specular: float = 0.05

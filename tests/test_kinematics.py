@@ -1,0 +1,186 @@
+"""Tests of ivrkit.kinematics and ivrkit.workspace: the derivation, the numbers, the checks."""
+
+import numpy as np
+import pytest
+import sympy
+
+from ivrkit import kinematics, workspace, world
+
+LIMITS = np.asarray(world.JOINT_LIMITS)
+
+
+def random_q(rng, n, margin=0.0):
+    return rng.uniform(LIMITS[:, 0] + margin, LIMITS[:, 1] - margin, size=(n, 4))
+
+
+def report_fk():
+    """The report's FK formula (section 3.1), transcribed independently of ivrkit."""
+    q1, q2, q3, q4 = kinematics.JOINT_SYMBOLS
+    s1, s2, s3, s4 = (sympy.sin(q) for q in (q1, q2, q3, q4))
+    c1, c2, c3, c4 = (sympy.cos(q) for q in (q1, q2, q3, q4))
+    r = sympy.Rational(7, 2)  # the report's 3.5
+    return sympy.Matrix([
+        3 * (s1 * s2 * c3 + s3 * c1) * c4 + r * s1 * s2 * c3 + 3 * s1 * s4 * c2 + r * s3 * c1,
+        3 * (s1 * s3 - s2 * c1 * c3) * c4 + r * s1 * s3 - r * s2 * c1 * c3 - 3 * s4 * c1 * c2,
+        -3 * s2 * s4 + 3 * c2 * c3 * c4 + r * c2 * c3 + sympy.Rational(5, 2),
+    ])
+
+
+def test_symbolic_fk_is_the_reports_formula():
+    difference = sympy.simplify(kinematics.symbolic_fk() - report_fk())
+    assert difference == sympy.zeros(3, 1), f"expected 0, got {difference.T}"
+
+
+def test_symbolic_fk_is_a_fresh_sympy_matrix_in_q1_to_q4():
+    fk = kinematics.symbolic_fk()
+    assert isinstance(fk, sympy.Matrix) and fk.shape == (3, 1)
+    assert fk.free_symbols == set(kinematics.JOINT_SYMBOLS)
+    fk[0] = 0  # a caller editing its copy must not change the cached derivation
+    assert kinematics.symbolic_fk()[0] != 0
+
+
+def test_end_effector_at_zero_is_straight_up():
+    np.testing.assert_allclose(kinematics.forward_kinematics(np.zeros(4)), [0, 0, 9], atol=1e-12)
+
+
+def test_numeric_fk_matches_the_symbolic_expression():
+    rng = np.random.default_rng(0)
+    fk = kinematics.symbolic_fk()
+    for q in random_q(rng, 5):
+        expected = np.array(fk.subs(dict(zip(kinematics.JOINT_SYMBOLS, q))), dtype=float)[:, 0]
+        np.testing.assert_allclose(kinematics.forward_kinematics(q), expected, atol=1e-12)
+
+
+def test_batches_match_single_calls():
+    q = random_q(np.random.default_rng(1), 6)
+    np.testing.assert_allclose(kinematics.forward_kinematics(q),
+                               [kinematics.forward_kinematics(row) for row in q])
+    np.testing.assert_allclose(kinematics.jacobian(q), [kinematics.jacobian(row) for row in q])
+
+
+def test_jacobian_matches_central_finite_differences():
+    rng = np.random.default_rng(2)
+    h = 1e-6
+    for q in random_q(rng, 20, margin=2 * h):
+        numeric = np.column_stack([
+            (kinematics.forward_kinematics(q + h * e) - kinematics.forward_kinematics(q - h * e))
+            / (2 * h) for e in np.eye(4)])
+        got = kinematics.jacobian(q)
+        assert np.allclose(got, numeric, atol=1e-6), (
+            f"at q={q}: expected {numeric}, got {got}, tolerance 1e-6")
+
+
+def test_symbolic_jacobian_is_the_derivative_of_symbolic_fk():
+    expected = kinematics.symbolic_fk().jacobian(sympy.Matrix(kinematics.JOINT_SYMBOLS))
+    assert sympy.simplify(kinematics.symbolic_jacobian() - expected) == sympy.zeros(3, 4)
+
+
+def test_joint_positions_keep_the_link_lengths():
+    q = random_q(np.random.default_rng(3), 50)
+    points = kinematics.joint_positions(q)
+    np.testing.assert_allclose(points["yellow"], 0, atol=1e-12)
+    np.testing.assert_allclose(points["blue"], np.tile([0, 0, 2.5], (50, 1)), atol=1e-12)
+    for (a, b), length in zip((("yellow", "blue"), ("blue", "green"), ("green", "red")),
+                              world.LINK_LENGTHS):
+        np.testing.assert_allclose(np.linalg.norm(points[b] - points[a], axis=1), length)
+    np.testing.assert_allclose(points["red"], kinematics.forward_kinematics(q))
+
+
+def test_arm_points_lie_on_the_links_and_their_jacobians_match_finite_differences():
+    rng = np.random.default_rng(4)
+    h = 1e-6
+    q = random_q(rng, 1, margin=2 * h)[0]
+    points, jacobians = kinematics.arm_points(q, per_link=3)
+    assert points.shape == (6, 3) and jacobians.shape == (6, 3, 4)
+    np.testing.assert_allclose(points[-1], kinematics.forward_kinematics(q))
+    np.testing.assert_allclose(points[2], kinematics.joint_positions(q)["green"])
+    numeric = np.stack([(kinematics.arm_points(q + h * e, per_link=3)[0]
+                         - kinematics.arm_points(q - h * e, per_link=3)[0]) / (2 * h)
+                        for e in np.eye(4)], axis=-1)
+    np.testing.assert_allclose(jacobians, numeric, atol=1e-6)
+
+
+@pytest.mark.parametrize("q, match", [
+    ([0, 0, 0], r"q must have shape \(4,\), got \(3,\)"),
+    ([[0, 0, 0]], r"q must have shape \(n, 4\), got \(1, 3\)"),
+    ([0, np.nan, 0, 0], r"q must be finite, got q\[1\]=nan"),
+    ([0, 0, np.inf, 0], r"q must be finite, got q\[2\]=inf"),
+    ([0, 2.0, 0, 0], r"q\[1\]=2 is outside joint 2's limits \[-1.571, 1.571\]"),
+    ([4.0, 0, 0, 0], r"q\[0\]=4 is outside joint 1's limits \[-3.142, 3.142\]"),
+])
+@pytest.mark.parametrize("function", [kinematics.forward_kinematics, kinematics.jacobian,
+                                      kinematics.joint_positions])
+def test_bad_joint_angles_are_refused(function, q, match):
+    with pytest.raises(ValueError, match=match):
+        function(q)
+
+
+def test_limits_themselves_are_accepted():
+    q = [np.pi, np.pi / 2, -np.pi / 2, np.pi / 2]
+    assert kinematics.forward_kinematics(q).shape == (3,)
+
+
+def test_text_is_refused_with_a_type_error():
+    with pytest.raises(TypeError, match="q must be an array of numbers"):
+        kinematics.forward_kinematics("0000")
+
+
+def test_bad_per_link_is_refused():
+    with pytest.raises(ValueError, match="per_link must be a positive integer, got 0"):
+        kinematics.arm_points(np.zeros(4), per_link=0)
+
+
+# --- the reachable workspace -------------------------------------------------------------------
+
+def fk_cloud(n=200_000, seed=5):
+    return kinematics.forward_kinematics(random_q(np.random.default_rng(seed), n))
+
+
+def test_every_reachable_point_is_at_distance_zero():
+    assert workspace.workspace_distance(fk_cloud(20_000)).max() < 1e-9
+
+
+def test_workspace_distance_never_exceeds_the_distance_to_a_reached_point():
+    rng = np.random.default_rng(6)
+    cloud = fk_cloud()
+    points = rng.uniform([-8, -8, -5], [8, 8, 11], size=(40, 3))
+    to_cloud = np.linalg.norm(points[:, None] - cloud[None], axis=2).min(axis=1)
+    distance = workspace.workspace_distance(points)
+    assert np.all(distance <= to_cloud + 1e-9), (
+        f"workspace distance {distance} exceeds distance to reached points {to_cloud}")
+
+
+def _solve_ik(x, q, steps=200):
+    """Damped least squares with clipping: an independent check that x is reachable."""
+    for _ in range(steps):
+        error = x - kinematics.forward_kinematics(q)
+        j = kinematics.jacobian(q)
+        q = np.clip(q + j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(3), error),
+                    LIMITS[:, 0], LIMITS[:, 1])
+    return np.linalg.norm(x - kinematics.forward_kinematics(q))
+
+
+def test_nearest_reachable_points_are_reachable_and_at_the_workspace_distance():
+    rng = np.random.default_rng(7)
+    points = np.vstack([rng.uniform([-8, -8, -5], [8, 8, 11], size=(12, 3)),
+                        [[0, 0, 2.5], [0.5, -2.5, 5.5], [-2.0, 0.0, 6.5], [0, 0, 12]]])
+    nearest = workspace.nearest_reachable(points)
+    np.testing.assert_allclose(np.linalg.norm(points - nearest, axis=1),
+                               workspace.workspace_distance(points), atol=1e-12)
+    cloud_q = random_q(np.random.default_rng(8), 20_000)
+    cloud = kinematics.forward_kinematics(cloud_q)
+    for x in nearest:
+        start = cloud_q[np.argmin(np.linalg.norm(cloud - x, axis=1))]
+        residual = _solve_ik(x, start)
+        assert residual < 1e-3, f"nearest point {x} not reached: residual {residual} > 1e-3"
+
+
+def test_the_shell_radii_come_from_the_links():
+    np.testing.assert_allclose(workspace.SHELL_RADII, [np.hypot(3.5, 3.0), 6.5])
+
+
+def test_bad_points_are_refused():
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 3\), got \(2, 2\)"):
+        workspace.workspace_distance([[0, 0], [1, 1]])
+    with pytest.raises(ValueError, match=r"points must be finite"):
+        workspace.workspace_distance([0, np.nan, 0])
