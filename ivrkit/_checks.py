@@ -134,7 +134,7 @@ def check_joints(name, value, limits):
     for i, (angle, (low, high)) in enumerate(zip(q, limits)):
         # A hair of tolerance so that limits computed in float (pi/2) are accepted.
         if not low - 1e-9 <= angle <= high + 1e-9:
-            raise ValueError(f"{name}[{i}]={angle:g} is outside joint {i + 1}'s limits "
+            raise ValueError(f"{name}[{i}]={float(angle)!r} is outside joint {i + 1}'s limits "
                              f"[{low:.4g}, {high:.4g}]")
     return np.clip(q, limits[:, 0], limits[:, 1])
 

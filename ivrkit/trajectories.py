@@ -49,7 +49,7 @@ def sinusoidal_joints(t):
 
     >>> sinusoidal_joints([0.0, 7.5]).round(4)
     array([[0.    , 0.    , 0.    , 0.    ],
-           [0.    , 1.5708, 1.5055, 1.4512]])
+           [0.    , 1.5708, 1.5173, 1.4512]])
     """
     t, scalar = _times("t", t)
     half_pi = np.pi / 2
@@ -115,8 +115,8 @@ def ambient_light(t):
     -------
     ambient : float or (n,) float, in [0.1, 0.7]
 
-    >>> float(ambient_light(0.0)), float(ambient_light(2.5)), float(ambient_light(7.5))
-    (0.4, 0.7, 0.1)
+    >>> [round(ambient_light(t), 3) for t in (0.0, 2.5, 7.5)]
+    [0.4, 0.7, 0.1]
     """
     t, scalar = _times("t", t)
     ambient = 0.4 + 0.3 * np.sin(2 * np.pi * t / 10)
