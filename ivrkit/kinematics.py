@@ -268,7 +268,7 @@ def check_q(q, *, name="q", limits=True):
     >>> check_q([0, 2, 0, 0])
     Traceback (most recent call last):
     ...
-    ValueError: q[1]=2 is outside joint 2's limits [-1.571, 1.571]
+    ValueError: q[1]=2.0 is outside joint 2's limits [-1.571, 1.571]
     """
     array = np.asarray(q, dtype=float) if not isinstance(q, (str, bytes)) else q
     single = getattr(array, "ndim", None) == 1

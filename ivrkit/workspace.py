@@ -96,8 +96,8 @@ def nearest_reachable(points):
     ValueError
         If ``points`` has the wrong shape or is not finite.
 
-    >>> nearest_reachable([0.0, 0.0, 3.0])  # inside the hollow: pushed up onto the inner shell
-    array([0.        , 0.        , 7.10977223])
+    >>> nearest_reachable([0.0, 0.0, 3.0]).round(3) + 0.0  # in the hollow: up onto the inner shell
+    array([0.  , 0.  , 7.11])
     """
     rows, single = check_points("points", points)
     plane, relative = _to_plane(rows)

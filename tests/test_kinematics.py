@@ -105,8 +105,8 @@ def test_arm_points_lie_on_the_links_and_their_jacobians_match_finite_difference
     ([[0, 0, 0]], r"q must have shape \(n, 4\), got \(1, 3\)"),
     ([0, np.nan, 0, 0], r"q must be finite, got q\[1\]=nan"),
     ([0, 0, np.inf, 0], r"q must be finite, got q\[2\]=inf"),
-    ([0, 2.0, 0, 0], r"q\[1\]=2 is outside joint 2's limits \[-1.571, 1.571\]"),
-    ([4.0, 0, 0, 0], r"q\[0\]=4 is outside joint 1's limits \[-3.142, 3.142\]"),
+    ([0, 2.0, 0, 0], r"q\[1\]=2.0 is outside joint 2's limits \[-1.571, 1.571\]"),
+    ([4.0, 0, 0, 0], r"q\[0\]=4.0 is outside joint 1's limits \[-3.142, 3.142\]"),
 ])
 @pytest.mark.parametrize("function", [kinematics.forward_kinematics, kinematics.jacobian,
                                       kinematics.joint_positions])
@@ -170,8 +170,9 @@ def test_nearest_reachable_points_are_reachable_and_at_the_workspace_distance():
     cloud_q = random_q(np.random.default_rng(8), 20_000)
     cloud = kinematics.forward_kinematics(cloud_q)
     for x in nearest:
-        start = cloud_q[np.argmin(np.linalg.norm(cloud - x, axis=1))]
-        residual = _solve_ik(x, start)
+        # Clipped least squares can stall at a limit: start from the five nearest samples.
+        starts = cloud_q[np.argsort(np.linalg.norm(cloud - x, axis=1))[:5]]
+        residual = min(_solve_ik(x, start) for start in starts)
         assert residual < 1e-3, f"nearest point {x} not reached: residual {residual} > 1e-3"
 
 
