@@ -37,16 +37,26 @@ def check_array(name, value, shape, *, finite=True):
     return array
 
 
-def check_points(name, value):
-    """Return ``value`` as ``(n, 3)`` points and whether one ``(3,)`` point was given.
+def check_points(name, value, dim=3):
+    """Return ``value`` as ``(n, dim)`` rows and whether a single ``(dim,)`` row was given.
 
     >>> check_points("points", [1, 2, 3])
     (array([[1., 2., 3.]]), True)
+    >>> check_points("uv", [1, 2, 3], dim=2)
+    Traceback (most recent call last):
+    ...
+    ValueError: uv must have shape (2,) or (n, 2), got (3,)
     """
-    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else value
-    if getattr(array, "ndim", None) == 1:
-        return check_array(name, value, (3,))[None, :], True
-    return check_array(name, value, (None, 3)), False
+    try:
+        array = check_array(name, value, (dim,))
+        return array[None, :], True
+    except ValueError as error:
+        shape = np.shape(value)
+        if len(shape) == 2:
+            return check_array(name, value, (None, dim)), False
+        if "finite" in str(error):
+            raise
+        raise ValueError(f"{name} must have shape ({dim},) or (n, {dim}), got {shape}") from None
 
 
 def check_number(name, value, *, low=None, high=None, low_open=False):

@@ -164,9 +164,7 @@ class Camera:
         >>> np.allclose(origin + direction * np.linalg.norm([17, 2, -2.5]), [1, 2, 3])
         True
         """
-        uv = np.asarray(uv, dtype=float) if not isinstance(uv, (str, bytes)) else uv
-        single = getattr(uv, "ndim", None) == 1
-        uv = check_array("uv", uv, (2,))[None] if single else check_array("uv", uv, (None, 2))
+        uv, single = check_points("uv", uv, dim=2)
         rays = np.column_stack([(uv - self.principal_point) / self.focal_length,
                                 np.ones(len(uv))])
         directions = rays @ self.rotation

@@ -1,0 +1,27 @@
+"""Shared fixtures: seeded random numbers and small, real simulators."""
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: figures are drawn, never shown
+
+import numpy as np
+import pytest
+
+import ivrkit
+from ivrkit import world
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261214)
+
+
+def random_joints(rng, n):
+    """``(n, 4)`` joint angles drawn uniformly within the limits."""
+    return rng.uniform(world.JOINT_LIMITS[:, 0], world.JOINT_LIMITS[:, 1], size=(n, 4))
+
+
+@pytest.fixture
+def small_sim():
+    with ivrkit.Sim(image_size=96) as sim:
+        yield sim
