@@ -17,16 +17,41 @@ Determinism: the same sequence of calls gives the same pixels and the same numbe
 ((64, 64, 3), dtype('uint8'), 0.5)
 """
 
-from dataclasses import dataclass, field, fields
+import os
+import sys
+from dataclasses import dataclass
 from importlib import resources
 from typing import Literal
 
 import numpy as np
-import pybullet
 
 from ivrkit import trajectories, world
 from ivrkit._checks import check_array, check_choice, check_int, check_joints, check_number
 from ivrkit.camera import default_cameras
+
+
+
+def _import_pybullet():
+    """Import pybullet without the build-time banner its C code writes to stderr.
+
+    In a notebook that banner shows as a red stderr box above the first output, which students
+    read as an error.
+    """
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
+pybullet = _import_pybullet()
 
 LIGHTING_MODES = ("fixed", "varying")
 
