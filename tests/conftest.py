@@ -1,5 +1,8 @@
 """Shared fixtures: seeded random numbers and small, real simulators."""
 
+# Toy notebooks for the grading tests (some hostile on purpose) are inputs, not tests to run.
+collect_ignore_glob = ["fixtures/*"]
+
 import matplotlib
 
 matplotlib.use("Agg")  # headless: figures are drawn, never shown
