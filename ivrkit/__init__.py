@@ -32,7 +32,7 @@ __version__ = "0.1.0"
 
 _SUBMODULES = {
     "world", "trajectories", "camera", "sim", "recorder", "vision", "kinematics", "control",
-    "plots", "widgets", "coursework", "grading", "bench", "templates",
+    "plots", "widgets", "coursework", "grading", "bench", "templates", "refresh",
 }
 
 

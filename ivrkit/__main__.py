@@ -5,7 +5,8 @@ Commands (each lives in its own module, imported only when it runs):
 - ``release SOLUTIONS NOTEBOOKS``: write the student notebooks from the instructor's solutions;
 - ``grade SUBMISSION.ipynb ...``: grade submissions against the solutions' tests;
 - ``templates``: render the template images for target detection into ``templates/``;
-- ``bench``: measure accuracy and speed on this machine.
+- ``bench``: measure accuracy and speed on this machine;
+- ``refresh NOTEBOOK ...``: store the reference outputs that nbval checks.
 """
 
 import argparse
@@ -18,6 +19,7 @@ COMMANDS = {
     "grade": ("ivrkit.grading", "grade submissions against the solution notebooks' tests"),
     "templates": ("ivrkit.templates", "render the template images for target detection"),
     "bench": ("ivrkit.bench", "measure accuracy and speed on this machine"),
+    "refresh": ("ivrkit.refresh", "store the outputs nbval checks in solution notebooks"),
 }
 
 
