@@ -25,6 +25,7 @@ import ast
 import asyncio
 import os
 import secrets
+import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -376,7 +377,10 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
             on_cell_executed=lambda cell, cell_index, execute_reply: replies.__setitem__(
                 cell_index, execute_reply))
         resume = None
-        async with client.async_setup_kernel(cwd=str(cwd), env=env):
+        # The kernel's own stdout and stderr (not the cells' outputs) go nowhere: a student
+        # writing to file descriptors 1 and 2 must not flood the grader's terminal.
+        async with client.async_setup_kernel(cwd=str(cwd), env=env, stdout=subprocess.DEVNULL,
+                                             stderr=subprocess.DEVNULL):
             replay = [i for i in range(start) if i not in skip
                       and steps[i].kind in ("guard", "instructor", "student")]
             for index in replay + list(range(start, len(steps))):

@@ -327,10 +327,15 @@ class Guard:
                 self._note(f"the instructor's name {name!r} was rebound or deleted")
         for name in list(ns):
             value = ns[name]
-            if type(value) is _FunctionType and id(value) not in self._wrapped and (
-                    value.__code__.co_filename in self._cell_files):
-                ns[name] = self._wrap(value)
-            elif name in self._student_names and not callable(value):
+            if name in self._protected or name.startswith("_ivrkit"):
+                continue
+            if isinstance(value, type):
+                if value.__module__ == "__main__" and value not in self._trusted_types:
+                    self._wrap_methods(value)
+            elif callable(value) and not isinstance(value, _ModuleType):
+                if id(value) not in self._wrapped:
+                    ns[name] = self._wrap(value)
+            elif name in self._student_names:
                 problem = self._untrusted(value)
                 if problem:
                     del ns[name]
@@ -385,6 +390,11 @@ class Guard:
                 return problem
         return None
 
+    def _wrap_methods(self, cls):
+        for key, value in list(vars(cls).items()):
+            if type(value) is _FunctionType and id(value) not in self._wrapped:
+                type.__setattr__(cls, key, self._wrap(value))
+
     def _wrap(self, function):
         guard = self
 
@@ -396,8 +406,9 @@ class Guard:
                 guard.restore()
             problem = guard._untrusted(value)
             if problem:
-                raise TypeError(f"{function.__name__}() returned {problem}; return numbers, "
-                                f"arrays, strings, lists, tuples or dicts of those instead")
+                name = getattr(function, "__name__", "your function")
+                raise TypeError(f"{name}() returned {problem}; return numbers, arrays, "
+                                f"strings, lists, tuples or dicts of those instead")
             return value
 
         self._wrapped.add(id(call))
