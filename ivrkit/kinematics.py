@@ -241,6 +241,41 @@ def _point_jacobians(q):
     return np.stack([functions[name](q) for name in POINT_NAMES], axis=1)
 
 
+def joint_jacobians(q):
+    """Return the Jacobian of every sphere centre on the arm.
+
+    .. math::
+
+        J_p(q) = \\frac{\\partial p(q)}{\\partial q}, \\qquad p \\in
+        \\{p_\\text{yellow}, p_\\text{blue}, p_\\text{green}, p_\\text{red}\\}
+
+    (derived with SymPy like :func:`symbolic_jacobian`; ``red`` is :func:`jacobian`).
+
+    Parameters
+    ----------
+    q : (4,) or (n, 4) float, radians
+
+    Returns
+    -------
+    dict
+        ``{"yellow", "blue", "green", "red"}`` -> (3, 4) or (n, 3, 4) float, m/rad.
+
+    Raises
+    ------
+    ValueError
+        If ``q`` has the wrong shape, is not finite, or leaves the joint limits.
+
+    >>> joint_jacobians([0, 0, 0, 0])["green"] + 0.0  # joint 4 does not move joint 4
+    array([[ 0. ,  0. ,  3.5,  0. ],
+           [ 0. , -3.5,  0. ,  0. ],
+           [ 0. ,  0. ,  0. ,  0. ]])
+    """
+    rows, single = check_q(q)
+    jacobians = _point_jacobians(rows)
+    return {name: jacobians[0, i] if single else jacobians[:, i]
+            for i, name in enumerate(POINT_NAMES)}
+
+
 def check_q(q, *, name="q", limits=True):
     """Return joint angles as a float array, ``(4,)`` or ``(n, 4)``, and whether one was given.
 
@@ -364,51 +399,3 @@ def joint_positions(q):
     rows, single = check_q(q)
     points = _points(rows)
     return {name: points[0, i] if single else points[:, i] for i, name in enumerate(POINT_NAMES)}
-
-
-def arm_points(q, *, per_link=4):
-    """Return points spread along links 2 and 3 and their Jacobians.
-
-    The links are straight, so a point a fraction ``s`` along the link from ``a`` to ``b`` is
-    :math:`p = (1 - s)\\,a + s\\,b` with Jacobian :math:`(1 - s)\\,J_a + s\\,J_b`.
-
-    Parameters
-    ----------
-    q : (4,) float, radians
-    per_link : int
-        Number of points per link, evenly spaced from its start (exclusive) to its end
-        (inclusive); the end effector is the last point.
-
-    Returns
-    -------
-    points : (2 * per_link, 3) float, m
-    jacobians : (2 * per_link, 3, 4) float, m/rad
-
-    Raises
-    ------
-    ValueError
-        If ``q`` is not a valid ``(4,)`` joint vector or ``per_link`` < 1.
-
-    >>> points, jacobians = arm_points([0, 0, 0, 0], per_link=2)
-    >>> points[:, 2]
-    array([4.25, 6.  , 7.5 , 9.  ])
-    """
-    rows, single = check_q(q)
-    if not single:
-        raise ValueError(f"q must have shape (4,), got {rows.shape}")
-    if int(per_link) != per_link or per_link < 1:
-        raise ValueError(f"per_link must be a positive integer, got {per_link!r}")
-    return _arm_points(rows[0], int(per_link))
-
-
-def _arm_points(q, per_link):
-    """:func:`arm_points` for an already-checked ``(4,)`` ``q``."""
-    points = _points(q[None, :])[0]
-    jacobians = _point_jacobians(q[None, :])[0]
-    s = np.arange(1, per_link + 1) / per_link
-    out_points, out_jacobians = [], []
-    for start, end in ((1, 2), (2, 3)):  # blue -> green, green -> red
-        out_points.append((1 - s)[:, None] * points[start] + s[:, None] * points[end])
-        out_jacobians.append((1 - s)[:, None, None] * jacobians[start]
-                             + s[:, None, None] * jacobians[end])
-    return np.concatenate(out_points), np.concatenate(out_jacobians)

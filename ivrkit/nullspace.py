@@ -225,6 +225,54 @@ def _keep_out(target, box, distance):
     return target + offset / gap * (distance - gap)
 
 
+def arm_points(q, *, per_link=4):
+    """Return points spread along links 2 and 3 and their Jacobians.
+
+    The links are straight, so a point a fraction ``s`` along the link from ``a`` to ``b`` is
+    :math:`p = (1 - s)\\,a + s\\,b` with Jacobian :math:`(1 - s)\\,J_a + s\\,J_b`.
+
+    Parameters
+    ----------
+    q : (4,) float, radians
+    per_link : int
+        Number of points per link, evenly spaced from its start (exclusive) to its end
+        (inclusive); the end effector is the last point.
+
+    Returns
+    -------
+    points : (2 * per_link, 3) float, m
+    jacobians : (2 * per_link, 3, 4) float, m/rad
+
+    Raises
+    ------
+    ValueError
+        If ``q`` is not a valid ``(4,)`` joint vector or ``per_link`` < 1.
+
+    >>> points, jacobians = arm_points([0, 0, 0, 0], per_link=2)
+    >>> points[:, 2]
+    array([4.25, 6.  , 7.5 , 9.  ])
+    """
+    rows, single = kinematics.check_q(q)
+    if not single:
+        raise ValueError(f"q must have shape (4,), got {rows.shape}")
+    if int(per_link) != per_link or per_link < 1:
+        raise ValueError(f"per_link must be a positive integer, got {per_link!r}")
+    return _arm_points(rows[0], int(per_link))
+
+
+def _arm_points(q, per_link):
+    """:func:`arm_points` for an already-checked ``(4,)`` ``q``."""
+    points = kinematics._points(q[None, :])[0]
+    jacobians = kinematics._point_jacobians(q[None, :])[0]
+    s = np.arange(1, per_link + 1) / per_link
+    out_points, out_jacobians = [], []
+    for start, end in ((1, 2), (2, 3)):  # blue -> green, green -> red
+        out_points.append((1 - s)[:, None] * points[start] + s[:, None] * points[end])
+        out_jacobians.append((1 - s)[:, None, None] * jacobians[start]
+                             + s[:, None, None] * jacobians[end])
+    return np.concatenate(out_points), np.concatenate(out_jacobians)
+
+
 def avoidance_velocity(q, box, *, gain=1.0, softness=0.3, per_link=4):
     """Return a joint velocity that moves links 2 and 3 away from the box.
 
@@ -251,7 +299,7 @@ def avoidance_velocity(q, box, *, gain=1.0, softness=0.3, per_link=4):
     softness : float, > 0, m
         :math:`\\sigma`: how sharply the smooth minimum picks the nearest point.
     per_link : int
-        Points per link (see :func:`ivrkit.kinematics.arm_points`).
+        Points per link (see :func:`arm_points`).
 
     Returns
     -------
@@ -279,7 +327,7 @@ def avoidance_velocity(q, box, *, gain=1.0, softness=0.3, per_link=4):
 
 def _avoidance_velocity(q, box, gain, softness, per_link):
     """:func:`avoidance_velocity` for already-checked inputs."""
-    points, jacobians = kinematics._arm_points(q, per_link)
+    points, jacobians = _arm_points(q, per_link)
     points, jacobians = points[:-1], jacobians[:-1]  # the end effector is the primary task's
     offset = _box_offset(points, box)
     distance = np.linalg.norm(offset, axis=1)

@@ -81,13 +81,32 @@ def test_end_effector_distance_cannot_change_in_the_null_space():
         assert np.abs(projected).max() < 1e-9, f"expected N grad w = 0, got {projected}"
 
 
+def test_arm_points_lie_on_the_links_and_their_jacobians_match_finite_differences():
+    rng = np.random.default_rng(4)
+    h = 1e-6
+    q = random_q(rng, 1, margin=2 * h)[0]
+    points, jacobians = nullspace.arm_points(q, per_link=3)
+    assert points.shape == (6, 3) and jacobians.shape == (6, 3, 4)
+    np.testing.assert_allclose(points[-1], kinematics.forward_kinematics(q))
+    np.testing.assert_allclose(points[2], kinematics.joint_positions(q)["green"])
+    numeric = np.stack([(nullspace.arm_points(q + h * e, per_link=3)[0]
+                         - nullspace.arm_points(q - h * e, per_link=3)[0]) / (2 * h)
+                        for e in np.eye(4)], axis=-1)
+    np.testing.assert_allclose(jacobians, numeric, atol=1e-6)
+
+
+def test_bad_per_link_is_refused():
+    with pytest.raises(ValueError, match="per_link must be a positive integer, got 0"):
+        nullspace.arm_points(np.zeros(4), per_link=0)
+
+
 def test_avoidance_velocity_is_the_gradient_of_the_smooth_minimum():
     rng = np.random.default_rng(4)
     box = np.array([2.0, 2.2, 7.0])
     softness = 0.3
 
     def w(q):
-        points, _ = kinematics.arm_points(q, per_link=4)
+        points, _ = nullspace.arm_points(q, per_link=4)
         d = nullspace.box_distance(points[:-1], box)
         return -softness * np.log(np.sum(np.exp(-d / softness)))
 

@@ -75,6 +75,19 @@ def test_symbolic_jacobian_is_the_derivative_of_symbolic_fk():
     assert sympy.simplify(kinematics.symbolic_jacobian() - expected) == sympy.zeros(3, 4)
 
 
+def test_joint_jacobians_match_finite_differences_of_joint_positions():
+    rng = np.random.default_rng(9)
+    h = 1e-6
+    for q in random_q(rng, 5, margin=2 * h):
+        jacobians = kinematics.joint_jacobians(q)
+        for name in world.SPHERE_COLOURS:
+            numeric = np.column_stack([(kinematics.joint_positions(q + h * e)[name]
+                                        - kinematics.joint_positions(q - h * e)[name]) / (2 * h)
+                                       for e in np.eye(4)])
+            np.testing.assert_allclose(jacobians[name], numeric, atol=1e-6)
+    np.testing.assert_allclose(kinematics.joint_jacobians(q)["red"], kinematics.jacobian(q))
+
+
 def test_joint_positions_keep_the_link_lengths():
     q = random_q(np.random.default_rng(3), 50)
     points = kinematics.joint_positions(q)
@@ -84,20 +97,6 @@ def test_joint_positions_keep_the_link_lengths():
                               world.LINK_LENGTHS):
         np.testing.assert_allclose(np.linalg.norm(points[b] - points[a], axis=1), length)
     np.testing.assert_allclose(points["red"], kinematics.forward_kinematics(q))
-
-
-def test_arm_points_lie_on_the_links_and_their_jacobians_match_finite_differences():
-    rng = np.random.default_rng(4)
-    h = 1e-6
-    q = random_q(rng, 1, margin=2 * h)[0]
-    points, jacobians = kinematics.arm_points(q, per_link=3)
-    assert points.shape == (6, 3) and jacobians.shape == (6, 3, 4)
-    np.testing.assert_allclose(points[-1], kinematics.forward_kinematics(q))
-    np.testing.assert_allclose(points[2], kinematics.joint_positions(q)["green"])
-    numeric = np.stack([(kinematics.arm_points(q + h * e, per_link=3)[0]
-                         - kinematics.arm_points(q - h * e, per_link=3)[0]) / (2 * h)
-                        for e in np.eye(4)], axis=-1)
-    np.testing.assert_allclose(jacobians, numeric, atol=1e-6)
 
 
 @pytest.mark.parametrize("q, match", [
@@ -123,11 +122,6 @@ def test_limits_themselves_are_accepted():
 def test_text_is_refused_with_a_type_error():
     with pytest.raises(TypeError, match="q must be an array of numbers"):
         kinematics.forward_kinematics("0000")
-
-
-def test_bad_per_link_is_refused():
-    with pytest.raises(ValueError, match="per_link must be a positive integer, got 0"):
-        kinematics.arm_points(np.zeros(4), per_link=0)
 
 
 # --- the reachable workspace -------------------------------------------------------------------
