@@ -12,6 +12,7 @@ client of its own, posed the same way.
 ['render, 32 px, per camera']
 """
 
+import re
 import time
 from pathlib import Path
 
@@ -197,8 +198,8 @@ def _execute(path, timeout):
     try:
         client.execute()
     except Exception as error:  # a failing notebook is a row, not the end of the benchmark
-        first_line = (str(error).strip().splitlines() or [""])[-1][:120]
-        return None, f"{type(error).__name__}: {first_line}"
+        text = re.sub(r"\x1b\[[0-9;]*m", "", str(error)).strip()  # no terminal colours
+        return None, f"{type(error).__name__}: {(text.splitlines() or [''])[-1][:120]}"
     return time.perf_counter() - start, None
 
 
