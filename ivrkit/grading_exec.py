@@ -365,7 +365,7 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
     outcomes = [Outcome() for _ in steps]
-    skip, start, restarts = set(), 0, 0
+    skip, failed, start, restarts = set(), set(), 0, 0
     env = dict(os.environ, MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1")
     while start < len(steps) and restarts <= max_restarts:
         nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(s.source) for s in steps])
@@ -385,12 +385,15 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
                       and steps[i].kind in ("guard", "instructor", "student")]
             for index in replay + list(range(start, len(steps))):
                 fresh = index >= start
+                if fresh and steps[index].kind == "test" and steps[index].test in failed:
+                    continue  # the test has failed already; its other parts cannot save it
                 try:
                     cell = await client.async_execute_cell(nb.cells[index], index)
                 except (DeadKernelError, CellTimeoutError) as error:
                     timed_out = isinstance(error, CellTimeoutError)
                     if fresh:
                         outcomes[index] = Outcome("timeout" if timed_out else "dead")
+                        failed.add(steps[index].test)
                     if timed_out and await _responsive(client, grace):
                         continue
                     skip.add(index)
@@ -398,13 +401,16 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
                     break
                 if fresh:
                     outcomes[index] = _outcome(cell, replies.get(index))
+                    if steps[index].kind == "test" and not outcomes[index].completed(
+                            steps[index].nonce):
+                        failed.add(steps[index].test)
         if resume is None:
             break
         start, restarts = resume, restarts + 1
     return outcomes
 
 
-def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, grace=5.0):
+def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, grace=None):
     """Run a plan's steps in a fresh kernel in folder ``cwd``; return one :class:`Outcome` a step.
 
     Parameters
@@ -419,12 +425,14 @@ def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, gr
     max_restarts : int
         How many times a dead or stuck kernel is replaced before the remaining steps are given
         up ("not run").
-    grace : float, seconds
-        How long an interrupted step has to stop before its kernel is killed.
+    grace : float, seconds, optional
+        How long an interrupted step has to stop before its kernel is killed; by default
+        half the timeout, at most 5 s.
 
     >>> execute(Plan((), ()), ".")
     []
     """
     if not plan.steps:
         return []
+    grace = min(5.0, timeout / 2) if grace is None else grace
     return asyncio.run(_execute(plan.steps, Path(cwd), timeout, kernel_name, max_restarts, grace))

@@ -57,6 +57,14 @@ _TRANSFORMER_LISTS = ("cleanup_transforms", "line_transforms", "token_transforme
 _PLAIN = (type(None), bool, int, float, complex, str, bytes)
 
 
+def _same(old, new):
+    """True if ``new`` is ``old``, or the same bound method fetched again (a new object)."""
+    if old is new:
+        return True
+    return (type(old) is types.MethodType and type(new) is types.MethodType
+            and old.__self__ is new.__self__ and old.__func__ is new.__func__)
+
+
 class _Fingerprint:
     """Identities of a dict's keys and values, to see at C speed whether anything changed."""
 
@@ -226,7 +234,7 @@ class Guard:
                 (deleter or mapping.__delitem__)(key)
                 self._note(f"{label}.{key} was added")
         for key, value in old.items():
-            if mapping.get(key, _MISSING) is not value:
+            if not _same(value, mapping.get(key, _MISSING)):
                 (setter or mapping.__setitem__)(key, value)
                 self._note(f"{label}.{key} was replaced or deleted")
 
@@ -261,7 +269,7 @@ class Guard:
 
     def _restore_sys(self):
         for name, value in self._sys_hooks.items():
-            if getattr(sys, name, None) is not value:
+            if not _same(value, getattr(sys, name, None)):
                 setattr(sys, name, value)
                 self._note(f"sys.{name} was replaced")
         trace, profile, thread_trace, thread_profile = self._trace
@@ -301,7 +309,7 @@ class Guard:
             current.update(getattr(obj, "_trait_values", {}))
             for key, value in current.items():
                 old = state.get(key, _MISSING)
-                if value is old or not (callable(value) or callable(old)):
+                if _same(old, value) or not (callable(value) or callable(old)):
                     continue
                 if old is _MISSING:
                     if key in vars(obj):
@@ -322,7 +330,7 @@ class Guard:
     def _restore_namespace(self):
         ns = self._ns
         for name, value in self._protected.items():
-            if ns.get(name, _MISSING) is not value:
+            if not _same(value, ns.get(name, _MISSING)):
                 ns[name] = value
                 self._note(f"the instructor's name {name!r} was rebound or deleted")
         for name in list(ns):
