@@ -44,16 +44,15 @@ def refresh_notebook(path, *, timeout=600):
     for before, after in zip(original.cells, executed.cells):
         if before.cell_type != "code":
             continue
-        before.execution_count = None
         if MARKER in before.source:
+            # nbval treats a cell with outputs but no execution count as never run.
+            before.execution_count = after.execution_count
             before.outputs = [output for output in after.outputs
                               if output.output_type in ("stream", "execute_result")
                               and output.get("name", "stdout") != "stderr"]
-            for output in before.outputs:
-                if output.output_type == "execute_result":
-                    output.execution_count = None
             checked += 1
         else:
+            before.execution_count = None
             before.outputs = []
     nbformat.write(original, path)
     return checked
