@@ -88,8 +88,8 @@ def browser_problem(chromium=CHROMIUM):
 
     Examples
     --------
-    >>> browser_problem("/nonexistent/chromium")  # doctest: +ELLIPSIS
-    '... not found ... .ci/install-browser...'
+    >>> browser_problem("/nonexistent/chromium").startswith("/nonexistent/chromium not found")
+    True
     """
     missing = []
     if not Path(chromium).is_file():
@@ -100,7 +100,7 @@ def browser_problem(chromium=CHROMIUM):
         missing.append("playwright is not importable (pip package 'playwright')")
     if not missing:
         return None
-    return "; ".join(missing) + "; run `bash .ci/install-browser` as root to install both"
+    return "; ".join(missing) + "; run `bash .ci/install-browser` as root"
 
 
 def free_port():
@@ -192,10 +192,12 @@ class JupyterLab:
             ("JUPYTERLAB_SETTINGS_DIR", "settings"),
             ("JUPYTERLAB_WORKSPACES_DIR", "workspaces"),
             ("IPYTHONDIR", "ipython"),
+            (None, "data"),  # the notebook-signing key (NotebookNotary.data_dir)
         ]:
             path = self.state_dir / folder
             path.mkdir(parents=True, exist_ok=True)
-            env[name] = str(path)
+            if name:
+                env[name] = str(path)
         for name, settings in LAB_SETTINGS.items():
             path = self.state_dir / "settings" / name
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -322,7 +324,11 @@ def open_notebook(page, lab, path, timeout=60.0):
     while time.monotonic() < deadline:
         dialog = page.locator(".jp-Dialog")
         if dialog.count():
-            dialog.locator(".jp-mod-accept").first.click()
+            accept = dialog.locator(".jp-Dialog-button.jp-mod-accept")
+            if "kernel" not in dialog.inner_text().lower() or not accept.count():
+                raise RuntimeError(f"JupyterLab showed a dialog opening {path}: "
+                                   f"{dialog.inner_text()!r}")
+            accept.first.click()
         if kernel_status(page) == "idle":
             return
         page.wait_for_timeout(250)
@@ -331,12 +337,24 @@ def open_notebook(page, lab, path, timeout=60.0):
 
 
 def kernel_status(page):
-    """The kernel status the notebook toolbar shows: 'idle', 'busy', 'starting', ... or None."""
+    """The notebook's kernel status: 'idle', 'busy', 'initializing', 'connecting', ... or None.
+
+    Read from the status bar ("Python 3 (ipykernel) | Idle"), which stays at 'initializing' or
+    'connecting' until the kernel really answers, and from the notebook toolbar's execution
+    indicator, which says 'idle' early; 'idle' only when both do.
+    """
     return page.evaluate(
         """(sel) => {
+            const item = Array.from(document.querySelectorAll(
+                '#jp-main-statusbar .jp-StatusBar-TextItem'))
+                .map(el => el.textContent.trim())
+                .find(text => / \\| [A-Za-z ]+$/.test(text));
+            if (!item || item.startsWith('No Kernel')) return null;
+            const bar = item.split(' | ').pop().toLowerCase();
             const panel = document.querySelector(sel);
             const el = panel && panel.querySelector('.jp-Notebook-ExecutionIndicator');
-            return el ? el.getAttribute('data-status') : null;
+            const tool = el ? el.getAttribute('data-status') : null;
+            return bar === 'idle' && tool !== 'idle' ? tool : bar;
         }""",
         NOTEBOOK,
     )
@@ -387,6 +405,9 @@ def run_all_cells(page, timeout=240.0):
     settled = 0
     while time.monotonic() - start < timeout:
         shown = prompts(page)
+        if time.monotonic() - start > 30 and all(p == "[ ]:" for p in shown):
+            raise RuntimeError(f"Run All Cells started nothing in 30 s: kernel "
+                               f"{kernel_status(page)!r}, prompts {shown}")
         done = kernel_status(page) == "idle" and shown and all(
             EXECUTED_PROMPT.match(p) for p in shown
         )
