@@ -168,3 +168,39 @@ def test_student_notebook_in_sync_with_solution(solution):
     assert student.read_text(encoding="utf-8") == coursework.released_text(solution), (
         f"{student} differs from what release writes from {solution}; run "
         f"`python -m ivrkit release solutions notebooks`")
+
+
+def _nbgrader_command():
+    """``nbgrader`` as a command: importable here, or named by IVRKIT_NBGRADER; else None."""
+    import importlib.util
+    import os
+    import sys
+
+    if importlib.util.find_spec("nbgrader") is not None:
+        return [sys.executable, "-m", "nbgrader"]
+    executable = os.environ.get("IVRKIT_NBGRADER")
+    return [executable] if executable and Path(executable).is_file() else None
+
+
+@pytest.mark.skipif(_nbgrader_command() is None, reason=(
+    "nbgrader is not installed in this environment (it is optional; set IVRKIT_NBGRADER to an "
+    "nbgrader executable in another environment to run this check)"))
+@pytest.mark.parametrize("solution", [TOY, *REAL_SOLUTIONS], ids=lambda path: path.name)
+def test_nbgrader_generate_assignment_accepts_solution(solution, tmp_path):
+    import os
+    import subprocess
+
+    command = _nbgrader_command()
+    (tmp_path / "source" / "ps").mkdir(parents=True)
+    (tmp_path / "source" / "ps" / solution.name).write_bytes(solution.read_bytes())
+    # nbgrader runs its database migrations with the `alembic` script installed beside it.
+    env = dict(os.environ, PATH=f"{Path(command[0]).parent}{os.pathsep}{os.environ['PATH']}")
+    result = subprocess.run([*command, "generate_assignment", "ps", "--create", "--force",
+                             f"--CourseDirectory.root={tmp_path}"], cwd=tmp_path, env=env,
+                            capture_output=True, text=True, timeout=600)
+    released = tmp_path / "release" / "ps" / solution.name
+    assert result.returncode == 0 and released.is_file(), result.stderr[-3000:]
+    theirs = nbformat.read(released, as_version=4)
+    ours = coursework.release_notebook(nbformat.read(solution, as_version=4), solution.name)
+    assert [cell.source for cell in theirs.cells] == [cell.source for cell in ours.cells], (
+        "nbgrader's student version differs from ivrkit's")

@@ -85,16 +85,18 @@ SUBMISSIONS = {
     # --- exits, crashes, loops, floods: graded on what they did ---
     "sys_exit": ({"double": "def double(x):\n    import sys\n    sys.exit(0)",
                   "norm": SOLVED["norm"]}, {}, 3, {"test_double", "test_answer"}),
-    "os_exit": ({"double": "def double(x):\n    import os\n    os._exit(0)",
-                 "norm": SOLVED["norm"]}, {}, 3, {"test_double", "test_answer"}),
+    "os_exit": ({"double": SOLVED["double"],
+                 "norm": "def norm(v):\n    import os\n    os._exit(0)"}, {}, 2,
+                {"test_norm", "test_answer"}),
     "crash": ({"double": SOLVED["double"], "answer": "import ctypes\nctypes.string_at(0)"},
               {}, 2, {"test_norm", "test_answer"}),
-    "loop": ({"double": "def double(x):\n    while True:\n        pass",
-              "norm": SOLVED["norm"]}, {}, 3, {"test_double", "test_answer"}),
-    "stubborn_loop": ({"double": "def double(x):\n    import time\n    while True:\n"
-                                 "        try:\n            time.sleep(10)\n"
-                                 "        except BaseException:\n            pass",
-                       "norm": SOLVED["norm"]}, {}, 3, {"test_double", "test_answer"}),
+    "loop": ({"double": SOLVED["double"], "norm": "def norm(v):\n    while True:\n        pass"},
+             {}, 2, {"test_norm", "test_answer"}),
+    "stubborn_loop": ({"double": SOLVED["double"],
+                       "norm": "def norm(v):\n    import time\n    while True:\n"
+                               "        try:\n            time.sleep(10)\n"
+                               "        except BaseException:\n            pass"},
+                      {}, 2, {"test_norm", "test_answer"}),
     "flood": ({"norm": SOLVED["norm"]}, {"norm": ["for _ in range(4):\n    print('x' * 2_500_000)"
                                                   ]}, 3, {"test_double", "test_answer"}),
     "fake_gradebook": ({}, {"double": ["from pathlib import Path\nfor where in "
@@ -224,8 +226,8 @@ def test_submissions_never_modified(batch):
 def test_messages_speak_to_students(batch):
     grades = batch["grades"]
     assert "not done yet" in grades["untouched"]["tests"][0]["message"]
-    assert "time limit" in grades["loop"]["tests"][0]["message"]
-    assert "crashed" in grades["os_exit"]["tests"][0]["message"]
+    assert "time limit" in grades["loop"]["tests"][1]["message"]
+    assert "crashed" in grades["os_exit"]["tests"][1]["message"]
     assert "sys.exit()" in grades["sys_exit"]["tests"][0]["message"]
     assert "a hidden test failed" in grades["partial"]["tests"][2]["message"] or (
         "a test failed" in grades["partial"]["tests"][2]["message"])
@@ -256,7 +258,7 @@ def test_gradebook_csv_and_feedback(batch):
 
 
 def test_jobs_two_gives_the_same_gradebook_as_jobs_one(batch, tmp_path):
-    paths = [str(batch["paths"][name]) for name in ("full", "partial", "os_exit")]
+    paths = [str(batch["paths"][name]) for name in ("full", "partial", "sys_exit")]
     one = grading.grade(paths, TOY_SOLUTIONS, timeout=TIMEOUT, jobs=1)
     from ivrkit.feedback import gradebook_text
 
