@@ -34,10 +34,12 @@ REPORT_FK_TABLE = {
     (-_PI / 2, _PI / 2, 1.0, 0.5): 0.73, (-_PI, _PI / 2, 0.1, 0.1): 0.71,
 }
 
-_REPORT_SPHERES = "red sphere vs FK 0.54–0.73 m (fig. 5)"
+_REPORT_RED = "vs FK: 0.54–0.73 m (fig. 5)"
 VISION_ROWS = (
-    ("sphere 3-D error, median", "m", _REPORT_SPHERES, None),
-    ("sphere 3-D error, p95", "m", _REPORT_SPHERES, None),
+    ("sphere 3-D error, median", "m", "", None),
+    ("sphere 3-D error, p95", "m", "", None),
+    ("red sphere (end effector) 3-D error, median", "m", _REPORT_RED, None),
+    ("red sphere (end effector) 3-D error, p95", "m", _REPORT_RED, None),
     ("spheres not located", "%", "", None),
     *((f"joint {j} {kind}", "rad", f"fig. {j - 1} (plot only)", JOINT_ERROR_LIMIT)
       for j in (2, 3, 4) for kind in ("RMSE", "max error")),
@@ -163,20 +165,22 @@ def _vision_section(key, title, recording):
         np.linalg.norm(observed[f"sphere_{c}"] - recording.spheres[c], axis=1)
         for c in world.SPHERE_COLOURS])
     located = np.isfinite(sphere_errors)
+    red = sphere_errors[-n:][located[-n:]]
     joint_error = observed.get("joints", np.full((n, 3), np.nan)) - recording.joints[:, 1:]
     joint_error = joint_error.reshape(n, 3)
     estimated = np.all(np.isfinite(joint_error), axis=1)
     target_error = observed.get("target", np.full((n, 3), np.nan)).reshape(n, 3) - recording.target
     target_seen = np.all(np.isfinite(target_error), axis=1)
     values = [_percentile(sphere_errors[located], 50), _percentile(sphere_errors[located], 95),
-              100 * (1 - located.mean())]
+              _percentile(red, 50), _percentile(red, 95), 100 * (1 - located.mean())]
     for j in range(3):
         errors = joint_error[estimated, j]
         values += [_rms(errors), float(np.max(np.abs(errors))) if errors.size else None]
     values.append(100 * (1 - estimated.mean()))
     values += [_rms(target_error[target_seen, axis]) for axis in range(3)]
     values.append(100 * (1 - target_seen.mean()))
-    notes = {0: "all four spheres, located ones", 3: "estimate − measured joint angle"}
+    notes = {0: "all four spheres, where located", 2: "where located",
+             5: "estimate − measured joint angle"}
     rows = [Row(name, value, unit, report=report, limit=limit, note=notes.get(i, ""))
             for i, ((name, unit, report, limit), value) in enumerate(zip(VISION_ROWS, values))]
     return Section(key, title, rows, series={"t": recording.t, "joint_error": joint_error})

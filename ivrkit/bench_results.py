@@ -70,6 +70,8 @@ class Row:
         """
         if self.value is None:
             return "n/a"
+        if self.unit == "%":
+            return f"{self.value:.1f} %"
         return f"{_number(self.value)} {self.unit}".strip()
 
     def requirement(self):
