@@ -248,25 +248,36 @@ class JupyterLab:
             return False
 
     def stop(self, grace=10.0):
-        """Stop the server and its kernels: SIGTERM to the process group, then SIGKILL."""
-        if self.process is None or self.process.poll() is not None:
-            self._kill_group(signal.SIGKILL)
+        """Stop the server and its kernels: SIGTERM to its process group, then SIGKILL.
+
+        jupyter_client starts each kernel in a session of its own, so the kernels are not in
+        the server's group: they are listed first and killed by pid if the server's own
+        shutdown left any.
+        """
+        if self.process is None:
             return
+        kernels = self._descendants()
         self._kill_group(signal.SIGTERM)
         try:
             self.process.wait(timeout=grace)
         except subprocess.TimeoutExpired:
-            pass
-        # Kernels are in the same group; anything still there goes now.
-        self._kill_group(signal.SIGKILL)
-        try:
+            self._kill_group(signal.SIGKILL)
             self.process.wait(timeout=grace)
-        except subprocess.TimeoutExpired:
-            pass
+        self._kill_group(signal.SIGKILL)  # anything the server itself started and left
+        for kernel in kernels:
+            try:
+                kernel.kill()
+            except Exception:  # psutil.NoSuchProcess: already gone, as it should be
+                pass
+
+    def _descendants(self):
+        try:
+            import psutil  # ipykernel's own dependency, so present wherever the kernel is
+            return psutil.Process(self.process.pid).children(recursive=True)
+        except Exception:
+            return []
 
     def _kill_group(self, sig):
-        if self.process is None:
-            return
         try:
             os.killpg(self.process.pid, sig)
         except (ProcessLookupError, PermissionError):
