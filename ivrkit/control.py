@@ -1,4 +1,4 @@
-"""Closed-loop control: make the end effector follow the orange sphere, seen only through vision.
+"""Closed-loop control: make the end effector follow the orange sphere that the cameras see.
 
 At every vision tick the loop renders both cameras, locates the end effector (the red sphere) and
 the target (the orange sphere) in 3-D, and sets the joint velocity
@@ -18,6 +18,12 @@ joints do the work. Between ticks :math:`q` is integrated at a higher command ra
 the joint motors. The optional null-space term :math:`\\dot q_0` comes from
 :mod:`ivrkit.nullspace`.
 
+What the loop knows comes from :mod:`ivrkit.estimates`: vision's estimates, each checked
+against a prediction (a short least-squares track for the target and the box, FK of the
+commanded angles for the end effector), because the red sphere (radius 0.3) vanishes inside the
+orange one (radius 0.4) whenever the arm tracks well, and the sphere and the box can be
+confused while the arm covers the sphere.
+
 The simulator's ground truth is recorded in the :class:`Run` for plots and grading; the
 controller itself never sees it.
 
@@ -34,8 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import kinematics, nullspace, world
-from ivrkit._checks import check_array, check_int, check_number
+from ivrkit import estimates, kinematics, nullspace, world
+from ivrkit._checks import check_array, check_choice, check_int, check_number
 
 _LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
 
@@ -43,6 +49,9 @@ _LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
 #: avoiding the box: the red sphere (r 0.3) then stays >= 1.4 m clear, 0.2 m more than the
 #: target's own closest approach allows.
 KEEP_OUT = 1.7
+
+#: Where the end effector is taken to be when vision cannot see it clearly.
+FALLBACKS = ("fk", "hold")
 
 
 def damped_pinv(J, damping):
@@ -97,10 +106,13 @@ class ControlConfig:
     rate: float = 10.0
     command_rate: float = 60.0
     velocity_window: int = 5
+    gate: float = 0.5
+    patience: int = 5
     nullspace: bool = False
     avoid_gain: float = 1.5
     avoid_softness: float = 0.3
     keep_out: float = 0.0
+    fallback: str = "fk"
     q_start: tuple = (0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
@@ -110,6 +122,9 @@ class ControlConfig:
         check_number("command_rate", self.command_rate, low=self.rate)
         check_number("avoid_softness", self.avoid_softness, low=0, low_open=True)
         check_int("velocity_window", self.velocity_window, low=2)
+        check_number("gate", self.gate, low=0, low_open=True)
+        check_int("patience", self.patience, low=0)
+        check_choice("fallback", self.fallback, FALLBACKS)
         if not isinstance(self.nullspace, bool):
             raise TypeError(f"nullspace must be True or False, got {self.nullspace!r}")
         q = kinematics.check_q(self.q_start, name="q_start")[0][0]
@@ -138,6 +153,8 @@ class Run:
         :func:`ivrkit.nullspace.part_clearances`).
     joints : (n, 4) float, radians
         The true (measured) joint angles.
+    end_effector_seen : (n,) bool
+        Whether ``end_effector_estimate`` came from vision (else from the ``fallback``).
     config : ControlConfig
     """
 
@@ -152,6 +169,7 @@ class Run:
     clearance: np.ndarray
     spheres: np.ndarray
     joints: np.ndarray
+    end_effector_seen: np.ndarray
     config: ControlConfig
 
     def tracking_error(self):
@@ -243,27 +261,10 @@ def _joint_velocity(q, task_velocity, damping, qdot0=None):
     return qdot
 
 
-def _slope(times, points):
-    """Least-squares velocity of ``points`` (k, 3) over ``times`` (k,)."""
-    centred = times - times.mean()
-    return centred @ (points - points.mean(axis=0)) / max(float(centred @ centred), 1e-12)
-
-
-def _observe(sim, previous):
-    """Vision only: end effector, target and box estimates; a missing one keeps its last value."""
-    from ivrkit import vision
-
-    images = sim.render()
-    seen = (vision.locate_spheres(images, sim.cameras)["red"],
-            vision.locate_target(images, sim.cameras),
-            vision.locate_box(images, sim.cameras))
-    return tuple(np.asarray(new, dtype=float) if new is not None else old
-                 for new, old in zip(seen, previous))
-
-
 def follow_target(sim, seconds, *, nullspace=False, kp=2.5, kd=1.0, damping=0.3, rate=10.0,
-                  command_rate=60.0, velocity_window=5, avoid_gain=1.5, avoid_softness=0.3,
-                  keep_out=None, q_start=(0.0, 0.0, 0.0, 0.0), progress=True):
+                  command_rate=60.0, velocity_window=5, gate=0.5, patience=5, avoid_gain=1.5,
+                  avoid_softness=0.3, keep_out=None, fallback="fk", q_start=(0.0, 0.0, 0.0, 0.0),
+                  progress=True):
     """Run the closed loop for ``seconds`` of simulated time and record what happened.
 
     Parameters
@@ -287,6 +288,11 @@ def follow_target(sim, seconds, *, nullspace=False, kp=2.5, kd=1.0, damping=0.3,
         How often the integrated joint angles are sent to the motors between ticks.
     velocity_window : int
         Number of recent target estimates whose slope gives :math:`\\dot x_d`.
+    gate : float, m
+        An estimate further than this from its prediction is set aside
+        (:mod:`ivrkit.estimates`).
+    patience : int
+        After this many estimates set aside in a row, the next is taken whatever it says.
     avoid_gain, avoid_softness : float
         :math:`k_0` (rad/s per m) and :math:`\\sigma` (m) of the null-space objective.
     keep_out : float or None, m
@@ -295,6 +301,10 @@ def follow_target(sim, seconds, *, nullspace=False, kp=2.5, kd=1.0, damping=0.3,
         nearest the box (the target passes 1.54 m from it) and the one part the null space
         cannot move, so to keep the *whole* arm away it has to give way. ``None`` means
         :data:`KEEP_OUT` with ``nullspace=True`` and 0 (follow the target itself) without.
+    fallback : {"fk", "hold"}
+        The end effector's estimate when vision does not find the red sphere (it hides inside
+        the orange sphere whenever the arm tracks well): ``"fk"`` is FK of the commanded joint
+        angles, ``"hold"`` keeps the last estimate.
     q_start : (4,) float, radians
         The joint angles the controller starts from (a new Sim's arm stands at zero).
     progress : bool
@@ -318,11 +328,12 @@ def follow_target(sim, seconds, *, nullspace=False, kp=2.5, kd=1.0, damping=0.3,
     if keep_out is None:
         keep_out = KEEP_OUT if nullspace else 0.0
     config = ControlConfig(kp=kp, kd=kd, damping=damping, rate=rate, command_rate=command_rate,
-                           velocity_window=velocity_window, nullspace=nullspace,
+                           velocity_window=velocity_window, gate=gate, patience=patience,
+                           nullspace=nullspace,
                            avoid_gain=avoid_gain, avoid_softness=avoid_softness,
-                           keep_out=keep_out, q_start=q_start)
+                           keep_out=keep_out, fallback=fallback, q_start=q_start)
     seconds = check_number("seconds", seconds, low=0, low_open=True)
-    return _run(sim, seconds, config, _observe, progress)
+    return _run(sim, seconds, config, estimates._observe, progress)
 
 
 def _run(sim, seconds, config, observe, progress):
@@ -333,27 +344,22 @@ def _run(sim, seconds, config, observe, progress):
     dt = 1.0 / config.rate
     q = np.array(config.q_start)
     sim.command(q)
-    estimates = (kinematics._fk(q[None, :])[0], None, None)
-    history_t, history_x = [], []
+    tracks = estimates._new_tracks(config)
+    x_e = kinematics._fk(q[None, :])[0]
     rows = []
     for _ in tqdm(range(ticks), disable=not progress, desc="follow_target", unit="tick"):
         t = sim.t
-        estimates = observe(sim, estimates)
-        x_e, x_t, box = estimates
+        x_e, x_t, box, seen = observe(sim, tracks, q, config, x_e)
         truth = sim.truth()
         rows.append((t, q.copy(), truth.end_effector, x_e, truth.target,
                      np.full(3, np.nan) if x_t is None else x_t, truth.box,
                      np.full(3, np.nan) if box is None else box,
                      np.array([truth.spheres[name] for name in world.SPHERE_COLOURS]),
-                     truth.joints))
+                     truth.joints, seen))
         if x_t is None:  # nothing to follow yet: hold still
             qdot = np.zeros(4)
         else:
-            history_t.append(t)
-            history_x.append(x_t)
-            del history_t[:-config.velocity_window], history_x[:-config.velocity_window]
-            velocity = (_slope(np.array(history_t), np.array(history_x))
-                        if len(history_t) > 1 else np.zeros(3))
+            velocity = tracks["target"].velocity()
             qdot0 = None
             if config.nullspace and box is not None:
                 qdot0 = nullspace._avoidance_velocity(q, box, config.avoid_gain,
@@ -367,7 +373,7 @@ def _run(sim, seconds, config, observe, progress):
             sim.command(q)
             sim.step(dt / substeps)
     names = ("t", "q", "end_effector", "end_effector_estimate", "target", "target_estimate",
-             "box", "box_estimate", "spheres", "joints")
+             "box", "box_estimate", "spheres", "joints", "end_effector_seen")
     columns = {name: np.array(column) for name, column in zip(names, zip(*rows))}
     spheres = dict(zip(world.SPHERE_COLOURS, columns["spheres"].transpose(1, 0, 2)))
     clearance = nullspace.arm_clearance(spheres, columns["box"])

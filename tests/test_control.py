@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import control, kinematics, nullspace, world
+from ivrkit import control, estimates, kinematics, nullspace, world
 
 LIMITS = np.asarray(world.JOINT_LIMITS)
 
@@ -199,6 +199,34 @@ def test_geometry_refuses_bad_input():
                                  "green": np.zeros(3)}, np.zeros(3))
     with pytest.raises(ValueError, match=r"softness must be > 0, got 0"):
         nullspace.avoidance_velocity(np.zeros(4), np.zeros(3), softness=0)
+
+
+# --- estimates: gating what vision says -------------------------------------------------------
+
+def test_slope_recovers_a_constant_velocity():
+    rng = np.random.default_rng(9)
+    times = np.sort(rng.uniform(0, 1, 6))
+    velocity = rng.normal(size=3)
+    points = rng.normal(size=3) + times[:, None] * velocity
+    np.testing.assert_allclose(estimates.slope(times, points), velocity, atol=1e-12)
+    np.testing.assert_array_equal(estimates.slope([1.0], [[1.0, 2.0, 3.0]]), np.zeros(3))
+
+
+def test_a_jump_is_set_aside_and_a_lasting_one_accepted_after_patience():
+    track = estimates._Track(window=5, gate=0.5, patience=3)
+    velocity = np.array([0.5, 0.0, 0.0])
+    for k in range(5):
+        track.update(0.1 * k, velocity * 0.1 * k)
+    jump = np.array([2.0, 2.0, 0.0])  # e.g. the box taken for the sphere
+    for k in range(5, 8):
+        used = track.update(0.1 * k, jump)
+        np.testing.assert_allclose(used, velocity * 0.1 * k, atol=1e-12)
+    np.testing.assert_array_equal(track.update(0.8, jump), jump)  # patience used up
+
+
+def test_slope_refuses_bad_input():
+    with pytest.raises(ValueError, match=r"points must have shape \(2, 3\), got \(3, 3\)"):
+        estimates.slope([0.0, 1.0], np.zeros((3, 3)))
 
 
 # --- the closed loop on the real simulator -----------------------------------------------------
