@@ -391,21 +391,22 @@ def prompts(page):
 
 
 def run_all_cells(page, timeout=240.0):
-    """Clear outputs, then Run ▸ Run All Cells; wait until every code cell has run.
+    """Clear outputs, then Run ▸ Run All Cells; wait until the run has finished.
 
-    Done means: the kernel is idle and every code cell's prompt shows an execution count,
-    twice in a row half a second apart (output may still arrive just after the last cell).
-    Clearing first makes sure no output saved in the file passes for a fresh one.
+    Finished means: the kernel is idle, no cell is queued or running (``[*]:``), and at least
+    one cell shows an execution count, twice in a row half a second apart. That is either every
+    code cell run, or JupyterLab stopping the run at a cell that raised: the caller checks
+    which. Clearing first makes sure no output saved in the file passes for a fresh one.
 
     Returns
     -------
     float
-        Seconds from the click on Run All Cells until done.
+        Seconds from the click on Run All Cells until finished.
 
     Raises
     ------
     TimeoutError
-        With the prompts and kernel status if not done within ``timeout`` seconds.
+        With the prompts and kernel status if not finished within ``timeout`` seconds.
     """
     menu_command(page, "Edit", "Clear Outputs of All Cells")
     page.wait_for_function(
@@ -419,10 +420,12 @@ def run_all_cells(page, timeout=240.0):
         if time.monotonic() - start > 30 and all(p == "[ ]:" for p in shown):
             raise RuntimeError(f"Run All Cells started nothing in 30 s: kernel "
                                f"{kernel_status(page)!r}, prompts {shown}")
-        done = kernel_status(page) == "idle" and shown and all(
-            EXECUTED_PROMPT.match(p) for p in shown
+        finished = (
+            kernel_status(page) == "idle"
+            and "[*]:" not in shown
+            and any(EXECUTED_PROMPT.match(p) for p in shown)
         )
-        settled = settled + 1 if done else 0
+        settled = settled + 1 if finished else 0
         if settled >= 2:
             return time.monotonic() - start
         page.wait_for_timeout(500)

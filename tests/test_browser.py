@@ -22,6 +22,7 @@ tests skip, except on CI (``CI`` set), where they fail.
 import json
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import nbformat
@@ -84,29 +85,34 @@ def browser(browser_ready):
             chromium.close()
 
 
+@dataclass(frozen=True)
 class Ran:
     """One notebook after Run All Cells: its page, what the page shows, and the saved file."""
 
-    def __init__(self, name, page, outputs, saved, seconds):
-        self.name, self.page, self.outputs, self.saved, self.seconds = (
-            name, page, outputs, saved, seconds)
-
-    def __repr__(self):
-        return f"Ran({self.name!r}, {self.seconds:.0f} s)"
+    name: str
+    page: object = field(repr=False)
+    outputs: bs.Outputs = field(repr=False)
+    saved: nbformat.NotebookNode = field(repr=False)
+    seconds: float
 
 
 def run_in_lab(lab, browser, name):
-    """Open ``name`` in its own browser context, run all cells, screenshot, save, read back."""
+    """Open ``name`` in its own browser context, run all cells, screenshot, save, read back.
+
+    The screenshot is taken even when the run fails, to show where it stopped.
+    """
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.set_default_timeout(60_000)
-    start = time.monotonic()
-    bs.open_notebook(page, lab, name)
-    TIMINGS[f"{name}: open"] = time.monotonic() - start
-    seconds = bs.run_all_cells(page, timeout=RUN_TIMEOUT)
-    TIMINGS[f"{name}: run all cells"] = seconds
-    outputs = bs.read_outputs(page)
-    bs.screenshot(page, ARTIFACTS / f"{Path(name).stem}.png")
+    try:
+        start = time.monotonic()
+        bs.open_notebook(page, lab, name)
+        TIMINGS[f"{name}: open"] = time.monotonic() - start
+        seconds = bs.run_all_cells(page, timeout=RUN_TIMEOUT)
+        TIMINGS[f"{name}: run all cells"] = seconds
+        outputs = bs.read_outputs(page)
+    finally:
+        bs.screenshot(page, ARTIFACTS / f"{Path(name).stem}.png")
     bs.save_notebook(page)
     saved = nbformat.read(lab.root_dir / name, as_version=4)
     return Ran(name, page, outputs, saved, seconds)
@@ -137,10 +143,12 @@ RUNS = ["motion_run", "vision_run"]
 @pytest.mark.parametrize("which", RUNS)
 def test_every_code_cell_runs(request, which):
     run = request.getfixturevalue(which)
-    not_run = [p for p in run.outputs.prompts if not bs.EXECUTED_PROMPT.match(p)]
-    assert run.outputs.prompts and not not_run, (
+    shown = run.outputs.prompts
+    not_run = [i for i, p in enumerate(shown) if not bs.EXECUTED_PROMPT.match(p)]
+    all_run = bool(shown) and not not_run
+    assert all_run, (
         f"{run.name}: expected every code cell to show an execution count, got prompts "
-        f"{run.outputs.prompts}")
+        f"{shown} (code cells {not_run} did not run)")
     unsaved = [i for i, cell in enumerate(run.saved.cells)
                if cell.cell_type == "code" and cell.execution_count is None]
     assert not unsaved, f"{run.name}: saved code cells {unsaved} have no execution count"
@@ -149,8 +157,8 @@ def test_every_code_cell_runs(request, which):
 @pytest.mark.parametrize("which", RUNS)
 def test_no_error_output(request, which):
     run = request.getfixturevalue(which)
-    assert not run.outputs.errors, (
-        f"{run.name}: expected no error output, got:\n" + "\n---\n".join(run.outputs.errors))
+    errors = run.outputs.errors
+    assert not errors, f"{run.name}: expected no error output, got:\n" + "\n---\n".join(errors)
     saved_errors = [
         f"cell {i}: {out.get('ename')}: {out.get('evalue')}"
         for i, cell in enumerate(run.saved.cells) if cell.cell_type == "code"
@@ -162,9 +170,9 @@ def test_no_error_output(request, which):
 @pytest.mark.parametrize("which", RUNS)
 def test_figures_render_as_images(request, which):
     run = request.getfixturevalue(which)
-    images = run.outputs.images
+    images, figures = run.outputs.images, run.outputs.figures
     empty = [im for im in images if im["width"] == 0 or im["height"] == 0]
-    assert run.outputs.figures, f"{run.name}: expected at least one figure image, got {images}"
+    assert figures, f"{run.name}: expected at least one figure image, got images {images}"
     assert not empty, f"{run.name}: images that did not load (natural size 0): {empty}"
 
 
