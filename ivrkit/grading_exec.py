@@ -32,6 +32,10 @@ from pathlib import Path
 from ivrkit import coursework
 
 VERDICT_MIME = "application/vnd.ivrkit.verdict+json"
+# What a graded function may not call itself: the simulator's ground truth.
+TRUTH_READERS = ("ivrkit.sim:Sim.truth", "ivrkit.sim:Sim.segmentation",
+                 "pybullet:getJointState", "pybullet:getJointStates", "pybullet:getLinkState",
+                 "pybullet:getLinkStates", "pybullet:getBasePositionAndOrientation")
 MAX_MESSAGE = 2000
 
 
@@ -40,7 +44,8 @@ class Step:
     """One cell of the grading notebook.
 
     ``kind`` is ``"instructor"``, ``"student"``, ``"guard"`` (starts the guard), ``"restore"``
-    (before a test) or ``"test"`` (one part of a test cell); ``nonce`` is the verdict the step
+    (before a test), ``"test"`` (one part of a test cell), ``"reset"`` and ``"accept"``
+    (before and after an instructor cell); ``nonce`` is the verdict the step
     must publish to count as completed; ``test`` and ``part`` name the test (its grade_id) and
     the part (``"visible"`` or ``"hidden"``).
     """
@@ -272,24 +277,34 @@ def assemble(solution, submission, notebook_name="notebook"):
 
 
 def _guard_source(guard, imports, student_names):
-    code = Path(__file__).with_name("grading_guard.py").read_text(encoding="utf-8")
+    here = Path(__file__).parent
+    calls, code = [(here / name).read_text(encoding="utf-8")
+                   for name in ("grading_calls.py", "grading_guard.py")]
     return (f"def _ivrkit_start_guard():\n"
-            f"    namespace = {{'__name__': 'ivrkit_grading_guard'}}\n"
+            # Its own copy of the builtins: student code may replace all() or len() later.
+            f"    namespace = {{'__name__': 'ivrkit_grading_guard',\n"
+            f"                 '__builtins__': dict(vars(__import__('builtins')))}}\n"
+            f"    exec(compile({calls!r}, '<ivrkit grading calls>', 'exec'), namespace)\n"
             f"    exec(compile({code!r}, '<ivrkit grading guard>', 'exec'), namespace)\n"
             f"    return namespace['Guard'](get_ipython(), {sorted(imports)!r}, "
-            f"{sorted(student_names)!r})\n"
+            f"{sorted(student_names)!r}, {TRUTH_READERS!r})\n"
             f"{guard} = _ivrkit_start_guard()\n"
             f"del _ivrkit_start_guard")
 
 
 def _finish(steps, first, guard):
-    # After the guard starts, instructor and test cells tell it the names they bound. Only a
-    # cell that reaches its last line publishes its nonce: exceptions, exits and swallowed
-    # errors all leave it unpublished.
+    # After the guard starts, each instructor cell runs in a restored world and what it does
+    # is kept; test cells tell the guard the names they bind. Only a cell that reaches its
+    # last line publishes its nonce: exceptions, exits and swallowed errors leave it unpublished.
     done = []
     for index, step in enumerate(steps):
         source, nonce = step.source, None
-        if index > first and step.kind in ("instructor", "test"):
+        if index > first and step.kind == "instructor":
+            done.append(Step("reset", f"{guard}.restore()", step.label))
+            done.append(step)
+            done.append(Step("accept", f"{guard}.accept({list(step.names)!r})", step.label))
+            continue
+        if index > first and step.kind == "test":
             source += f"\n{guard}.record({list(step.names)!r})"
         if step.kind in ("guard", "restore", "test"):
             nonce = secrets.token_hex(16)
@@ -382,7 +397,7 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
         async with client.async_setup_kernel(cwd=str(cwd), env=env, stdout=subprocess.DEVNULL,
                                              stderr=subprocess.DEVNULL):
             replay = [i for i in range(start) if i not in skip
-                      and steps[i].kind in ("guard", "instructor", "student")]
+                      and steps[i].kind in ("guard", "instructor", "student", "reset", "accept")]
             for index in replay + list(range(start, len(steps))):
                 fresh = index >= start
                 if fresh and steps[index].kind == "test" and steps[index].test in failed:

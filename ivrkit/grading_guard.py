@@ -1,45 +1,55 @@
 """The grader's guard: code that runs inside a grading kernel and undoes tampering.
 
-:mod:`ivrkit.grading_exec` sends this file's text into each grading kernel and runs it there in a
-namespace of its own (it is not imported as a module, so it is not in ``sys.modules`` for
-student code to find by name). It relies on nothing but the standard library. Before any student
-code runs, a :class:`Guard` takes a snapshot of what the tests rely on:
+:mod:`ivrkit.grading_exec` sends the text of :mod:`ivrkit.grading_calls` and of this file into
+each grading kernel and runs them there in a namespace of their own: they are not imported, so
+they are not in ``_modules`` for student code to find by name, and they rely on nothing but
+the standard library. Before any student code runs, a :class:`Guard` takes a snapshot of what
+the tests rely on:
 
 - the module dicts of the protected packages (numpy, ivrkit, builtins, math, ... and every
-  package the instructor's cells import), the methods of their Python classes, and the code,
-  defaults and closures of their Python functions;
-- ``sys.modules`` entries, ``sys`` hooks (excepthook, displayhook, trace and profile functions,
+  package the instructor's cells import), their Python classes' dicts, and the code, defaults
+  and closures of their Python functions;
+- ``_modules``, the ``sys`` hooks (excepthook, displayhook, trace and profile functions,
   import hooks, standard streams);
-- the IPython shell's and kernel's hooks: input and AST transformers, custom exception handlers,
-  event callbacks, message handlers and every method an instance could override;
-- the names the instructor's cells bind in the user namespace (test helpers, data), as
-  :meth:`Guard.record` is told them.
+- the IPython shell's and kernel's hooks: input and AST transformers, custom exception
+  handlers, event callbacks, message handlers, and every method an instance could override;
+- the names the instructor's cells bind in the user namespace (test helpers, data).
 
-:meth:`Guard.restore` puts all of it back. The grader calls it before each test cell, and wraps
-every function the student's cells define so that it runs again the moment such a function
-returns, even when a test calls it. A function's result may not contain objects of classes the
-student defined (an object whose ``__eq__`` always says True would pass any comparison). A
-background thread running student code fails the tests, as it could tamper while they run.
-:meth:`Guard.verdict` publishes a nonce that only a cell that ran to its end can publish.
+:meth:`Guard.restore` puts all of it back; the grader runs it before every test and every
+instructor cell, and after an instructor cell :meth:`Guard.accept` takes what that cell did as
+the new state to keep. Each function the student's cells define is wrapped
+(:class:`ivrkit.grading_calls.StudentCalls`) so that the same restoring happens the moment it
+returns, even when a test calls it. :meth:`Guard.verdict` publishes a nonce: only a cell that
+ran to its end can.
 
 >>> Guard.MIME
 'application/vnd.ivrkit.verdict+json'
 """
 
 import functools
+import itertools
 import sys
 import threading
 import types
-from operator import attrgetter
+from operator import attrgetter, is_
 
-_FunctionType = types.FunctionType
-_ModuleType = types.ModuleType
-_MISSING = object()
+try:  # sent into a kernel after grading_calls' text, whose names are then already here
+    StudentCalls
+except NameError:
+    from ivrkit.grading_calls import _HEAPTYPE, MISSING, StudentCalls, same
+
+# Taken once, before any student code runs (see grading_calls): the guard's own tools.
+_chain, _partial = itertools.chain.from_iterable, functools.partial
+_settrace, _gettrace = sys.settrace, sys.gettrace
+_setprofile, _getprofile = sys.setprofile, sys.getprofile
+_thread_settrace, _thread_setprofile = threading.settrace, threading.setprofile
+_threads = threading.enumerate
+_modules, _meta_path, _path_hooks = sys.modules, sys.meta_path, sys.path_hooks
+_FunctionType, _ModuleType = types.FunctionType, types.ModuleType
 _get_code = attrgetter("__code__")
 _get_defaults = attrgetter("__defaults__")
 _get_kwdefaults = attrgetter("__kwdefaults__")
 _get_contents = attrgetter("cell_contents")
-_ids = functools.partial(map, id)
 
 # Packages whose state is kernel machinery or display state, legitimately changed by any cell.
 _UNPROTECTED = frozenset({
@@ -54,32 +64,66 @@ _SYS_HOOKS = ("excepthook", "displayhook", "breakpointhook", "unraisablehook", "
               "stderr", "stdin")
 _SHELL_LISTS = ("input_transformers_cleanup", "input_transformers_post", "ast_transformers")
 _TRANSFORMER_LISTS = ("cleanup_transforms", "line_transforms", "token_transformers")
-_PLAIN = (type(None), bool, int, float, complex, str, bytes)
 
 
-def _same(old, new):
-    """True if ``new`` is ``old``, or the same bound method fetched again (a new object)."""
-    if old is new:
-        return True
-    return (type(old) is types.MethodType and type(new) is types.MethodType
-            and old.__self__ is new.__self__ and old.__func__ is new.__func__)
+def _all_same(current, old):
+    """True if two sequences hold the very same objects (compared at C speed, by identity)."""
+    return all(map(is_, current, old))
 
 
 class _Fingerprint:
-    """Identities of a dict's keys and values, to see at C speed whether anything changed."""
+    """A dict's keys and values as they were, to see at C speed whether anything changed.
 
-    __slots__ = ("mapping", "copy", "keys", "values")
+    ``label`` names the dict in notes; ``setter`` and ``deleter`` change it (a class's
+    ``__dict__`` is read-only); ``keep(key, value)`` says whether an added key is legitimate.
+    """
 
-    def __init__(self, mapping):
-        self.mapping, self.copy = mapping, dict(mapping)
-        self.keys, self.values = list(_ids(mapping)), list(_ids(mapping.values()))
+    __slots__ = ("mapping", "copy", "keys", "values", "label", "setter", "deleter", "keep")
+
+    def __init__(self, mapping, label="", setter=None, deleter=None, keep=None):
+        self.mapping, self.label, self.keep = mapping, label, keep
+        self.setter = setter or mapping.__setitem__
+        self.deleter = deleter or mapping.__delitem__
+        self.accept()
+
+    def accept(self):
+        """Take the dict as it is now as the state to restore."""
+        self.copy = dict(self.mapping)
+        self.keys, self.values = list(self.copy), list(self.copy.values())
 
     def changed(self):
-        return (list(_ids(self.mapping)) != self.keys
-                or list(_ids(self.mapping.values())) != self.values)
+        mapping = self.mapping
+        return (len(mapping) != len(self.keys) or not _all_same(mapping, self.keys)
+                or not _all_same(mapping.values(), self.values))
 
 
-class Guard:
+class _Fingerprints:
+    """Many dicts' fingerprints, checked all at once in one C-speed pass."""
+
+    def __init__(self):
+        self.items = []
+        self.refresh()
+
+    def refresh(self):
+        self.sizes = [len(f.mapping) for f in self.items]
+        self.keys = [key for f in self.items for key in f.mapping]
+        self.values = [value for f in self.items for value in f.mapping.values()]
+
+    def changed(self):
+        """Return the fingerprints whose dicts changed (an empty list, quickly, if none)."""
+        chain = _chain
+        mappings = [f.mapping for f in self.items]
+        if (list(map(len, mappings)) == self.sizes and _all_same(chain(mappings), self.keys)
+                and _all_same(chain(map(_values, mappings)), self.values)):
+            return []
+        return [f for f in self.items if f.changed()]
+
+
+def _values(mapping):
+    return mapping.values()
+
+
+class Guard(StudentCalls):
     """Snapshot the state tests rely on in this kernel, and put it back on demand.
 
     Parameters
@@ -91,55 +135,70 @@ class Guard:
         import) so that they are protected from the first student cell on.
     student_names : sequence of str
         Names the solution cells bind: the student's to define, never restored.
+    truth_readers : sequence of str
+        ``"module:qualified.name"`` of the functions that read the simulator's ground truth;
+        a student's function that calls one directly fails (it must work from its inputs).
     """
 
     MIME = "application/vnd.ivrkit.verdict+json"
 
-    def __init__(self, shell, imports=(), student_names=()):
+    def __init__(self, shell, imports=(), student_names=(), truth_readers=()):
         import importlib
 
-        for name in imports:
+        for name in [*imports, *(reader.partition(":")[0] for reader in truth_readers)]:
             try:
                 importlib.import_module(name)
             except Exception:  # an instructor cell would fail on it too; not ours to judge
                 pass
         self._shell, self._ns = shell, shell.user_ns
         self._publish = shell.display_pub.publish
-        self._student_names = frozenset(student_names)
-        self._notes, self._wrapped = [], set()
+        self._cell_files = shell.compile._filename_map
+        self._notes, self._protected = [], {}
+        self._init_calls(student_names, truth_readers)
         tops = {name.partition(".")[0] for name in imports} | set(PROTECTED)
         self._packages = frozenset(tops - _UNPROTECTED)
-        self._threads = {thread.ident for thread in threading.enumerate()}
-        self._cell_files = shell.compile._filename_map
-        self._trusted_types = set()
-        self._protected = {}
-        self._snapshot_modules()
-        self._snapshot_sys()
-        self._snapshot_shell()
-        self.record(name for name in self._ns if not name.startswith("_"))
+        self._modules, self._functions, self._cells, self._caches = [], [], [], []
+        self._module_prints, self._class_prints = _Fingerprints(), _Fingerprints()
+        self._known = set()
+        self._scan_modules()
+        self._snapshot_shell_classes()
+        self._restored = True  # no student code has run yet
+        self.accept(name for name in self._ns if not name.startswith("_"))
 
     # --- snapshot ---------------------------------------------------------------------------
 
     def _is_protected(self, name):
         return name.partition(".")[0] in self._packages
 
-    def _snapshot_modules(self):
-        self._sys_modules = dict(sys.modules)
-        self._modules, self._classes, functions = [], [], []
-        for name, module in list(sys.modules.items()):
-            if not isinstance(module, _ModuleType) or not self._is_protected(name):
-                continue
-            self._modules.append((name, module, type(module), _Fingerprint(vars(module))))
+    def _scan_modules(self):
+        """Fingerprint the protected modules imported since the last scan."""
+        new = [(name, module) for name, module in list(_modules.items())
+               if name not in self._known and isinstance(module, _ModuleType)
+               and self._is_protected(name)]
+        self._module_count = len(_modules)
+        if not new:
+            return
+        values = []
+        for name, module in new:
+            self._known.add(name)
+            self._modules.append((name, module, type(module)))
+            self._module_prints.items.append(_Fingerprint(
+                vars(module), name, keep=lambda key, value, name=name:
+                _modules.get(f"{name}.{key}") is value))
             for value in list(vars(module).values()):
                 if isinstance(value, type) and getattr(value, "__module__", None) == name:
-                    if not (value.__flags__ & 512):  # Py_TPFLAGS_HEAPTYPE: C types are frozen
-                        continue
-                    self._classes.append((value, _Fingerprint(value.__dict__)))
-                    functions.extend(vars(value).values())
+                    if value.__flags__ & _HEAPTYPE:
+                        self._class_prints.items.append(self._class_print(value))
+                        values.extend(vars(value).values())
                 else:
-                    functions.append(value)
-        seen, self._functions, self._caches = set(), [], []
-        for value in functions:
+                    values.append(value)
+        self._add_functions(values)
+        self._module_prints.refresh()
+        self._class_prints.refresh()
+
+    def _add_functions(self, values):
+        seen = set(map(id, self._functions))
+        for value in values:
             value = getattr(value, "__func__", value)  # classmethod, staticmethod
             if hasattr(value, "cache_clear") and hasattr(value, "cache_info"):
                 self._caches.append(value)  # functools.lru_cache: results can be poisoned
@@ -149,13 +208,20 @@ class Guard:
                 if type(candidate) is _FunctionType and id(candidate) not in seen:
                     seen.add(id(candidate))
                     self._functions.append(candidate)
-        self._cells = [cell for function in self._functions
-                       for cell in (function.__closure__ or ()) if self._filled(cell)]
-        self._function_state = self._function_fingerprint()
+                    self._cells.extend(cell for cell in candidate.__closure__ or ()
+                                       if self._filled(cell))
+        self._accept_functions()
+
+    def _accept_functions(self):
         self._function_values = tuple(list(map(get, self._functions))
                                       for get in (_get_code, _get_defaults, _get_kwdefaults))
-        self._cell_state = list(_ids(map(_get_contents, self._cells)))
         self._cell_values = list(map(_get_contents, self._cells))
+
+    @staticmethod
+    def _class_print(cls):
+        return _Fingerprint(cls.__dict__, cls.__qualname__,
+                            _partial(type.__setattr__, cls),
+                            _partial(type.__delattr__, cls))
 
     @staticmethod
     def _filled(cell):
@@ -165,49 +231,60 @@ class Guard:
             return False
         return True
 
-    def _function_fingerprint(self):
-        functions = self._functions
-        return (list(_ids(map(_get_code, functions))), list(_ids(map(_get_defaults, functions))),
-                list(_ids(map(_get_kwdefaults, functions))))
+    def _functions_changed(self):
+        return not all(_all_same(map(get, self._functions), values) for get, values in
+                       zip((_get_code, _get_defaults, _get_kwdefaults), self._function_values))
 
-    def _snapshot_sys(self):
-        self._sys_hooks = {name: getattr(sys, name, None) for name in _SYS_HOOKS}
-        self._trace = (sys.gettrace(), sys.getprofile(),
-                       getattr(threading, "_trace_hook", None),
-                       getattr(threading, "_profile_hook", None))
-        self._import_hooks = (list(sys.meta_path), list(sys.path_hooks))
+    def _cells_changed(self):
+        try:
+            return not _all_same(map(_get_contents, self._cells), self._cell_values)
+        except ValueError:  # a cell was emptied
+            return True
 
-    def _snapshot_shell(self):
+    def _shell_objects(self):
         shell = self._shell
         kernel = getattr(shell, "kernel", None)
         objects = [shell, shell.display_pub, shell.displayhook, shell.events, shell.compile,
-                   shell.input_transformer_manager, shell.display_formatter]
-        if kernel is not None:
-            objects += [kernel, getattr(kernel, "session", None)]
+                   shell.input_transformer_manager, shell.display_formatter, kernel,
+                   getattr(kernel, "session", None)]
+        return [obj for obj in objects if obj is not None]
+
+    def _snapshot_shell_classes(self):
+        known = {f.label for f in self._class_prints.items}
+        for obj in self._shell_objects():
+            for cls in type(obj).__mro__:
+                label = f"{cls.__module__}.{cls.__qualname__}"
+                if cls.__flags__ & _HEAPTYPE and label not in known:
+                    known.add(label)
+                    self._class_prints.items.append(self._class_print(cls))
+        self._class_prints.refresh()
+
+    def _snapshot_state(self):
+        """Snapshot the sys, IPython and kernel state (cheap: taken after every instructor cell)."""
+        shell = self._shell
+        self._sys_modules = dict(_modules)
+        self._sys_hooks = {name: getattr(sys, name, None) for name in _SYS_HOOKS}
+        self._trace = (_gettrace(), _getprofile(), getattr(threading, "_trace_hook", None),
+                       getattr(threading, "_profile_hook", None))
+        self._import_hooks = (list(_meta_path), list(_path_hooks))
+        self._threads = {thread.ident for thread in _threads()}
         self._objects = []
-        for obj in objects:
-            if obj is None:
-                continue
+        for obj in self._shell_objects():
             state = dict(vars(obj))
             state.update(getattr(obj, "_trait_values", {}))
             self._objects.append((obj, state))
-            for cls in type(obj).__mro__:
-                if cls.__flags__ & 512 and cls not in {c for c, _ in self._classes}:
-                    self._classes.append((cls, _Fingerprint(cls.__dict__)))
-        self._lists = [(getattr(shell, name), list(getattr(shell, name))) for name in _SHELL_LISTS]
         manager = shell.input_transformer_manager
-        self._lists += [(getattr(manager, name), list(getattr(manager, name)))
-                        for name in _TRANSFORMER_LISTS]
-        self._lists += [(callbacks, list(callbacks))
-                        for callbacks in shell.events.callbacks.values()]
-        self._dicts = [_Fingerprint(shell.events.callbacks)]
+        lists = [getattr(shell, name) for name in _SHELL_LISTS]
+        lists += [getattr(manager, name) for name in _TRANSFORMER_LISTS]
+        self._lists = [(items, list(items)) for items in lists + list(
+            shell.events.callbacks.values())]
+        self._dicts = [_Fingerprint(shell.events.callbacks, "IPython's events")]
+        kernel = getattr(shell, "kernel", None)
         for name in ("shell_handlers", "control_handlers"):
             handlers = getattr(kernel, name, None)
             if isinstance(handlers, dict):
-                self._dicts.append(_Fingerprint(handlers))
+                self._dicts.append(_Fingerprint(handlers, f"the kernel's {name}"))
         self._custom_exc = (shell.custom_exceptions, shell.CustomTB)
-
-    # --- the user namespace ---------------------------------------------------------------
 
     def record(self, names):
         """Protect the current values of ``names`` in the user namespace (an instructor's)."""
@@ -219,46 +296,73 @@ class Guard:
             if isinstance(value, type):
                 self._trusted_types.add(value)
 
+    def accept(self, names=()):
+        """After an instructor's cell: its names and what it changed are the state to keep.
+
+        Only right after :meth:`restore` (which the grader runs before each instructor cell):
+        what student code did before the cell must not become the state to keep.
+        """
+        if not self._restored:
+            raise RuntimeError("the grader's restore step before this cell did not complete")
+        self._restored = False
+        self.record(names)
+        for prints in (self._module_prints, self._class_prints):
+            changed = prints.changed()
+            for fingerprint in changed:
+                fingerprint.accept()
+            if changed:
+                prints.refresh()
+        if self._functions_changed() or self._cells_changed():
+            self._accept_functions()
+        if len(_modules) != self._module_count:
+            self._scan_modules()
+        self._snapshot_state()
+
     # --- restore ------------------------------------------------------------------------------
 
-    def _note(self, text):
-        if text not in self._notes:
+    def _note(self, text, name=""):
+        # Library internals change as libraries work; only changes to public names are told.
+        if text not in self._notes and not any(part.startswith("_") for part in
+                                               name.split(".") if part):
             self._notes.append(text)
 
-    def _restore_dict(self, fingerprint, label, setter=None, deleter=None, keep=None):
-        if not fingerprint.changed():
-            return
-        mapping, old = fingerprint.mapping, fingerprint.copy
+    def _restore_dict(self, fingerprint):
+        """Put a changed dict back; return True if it keeps legitimately added keys."""
+        mapping, old, label = fingerprint.mapping, fingerprint.copy, fingerprint.label
+        kept = False
         for key in [key for key in list(mapping) if key not in old]:
-            if keep is None or not keep(key, mapping[key]):
-                (deleter or mapping.__delitem__)(key)
-                self._note(f"{label}.{key} was added")
+            if fingerprint.keep is not None and fingerprint.keep(key, mapping[key]):
+                kept = True
+                continue
+            fingerprint.deleter(key)
+            self._note(f"{label}.{key} was added", f"{label}.{key}")
         for key, value in old.items():
-            if not _same(value, mapping.get(key, _MISSING)):
-                (setter or mapping.__setitem__)(key, value)
-                self._note(f"{label}.{key} was replaced or deleted")
+            if not same(value, mapping.get(key, MISSING)):
+                fingerprint.setter(key, value)
+                self._note(f"{label}.{key} was replaced or deleted", f"{label}.{key}")
+        if kept:
+            fingerprint.accept()
+        return kept
 
     def _restore_modules(self):
-        for name, module, module_type, fingerprint in self._modules:
+        for name, module, module_type in self._modules:
             if type(module) is not module_type:
                 module.__class__ = module_type
                 self._note(f"the type of module {name} was changed")
-            self._restore_dict(fingerprint, name, keep=lambda key, value, name=name:
-                               sys.modules.get(f"{name}.{key}") is value)
-        for cls, fingerprint in self._classes:
-            self._restore_dict(fingerprint, cls.__qualname__,
-                               functools.partial(type.__setattr__, cls),
-                               functools.partial(type.__delattr__, cls))
+        for prints in (self._module_prints, self._class_prints):
+            if any([self._restore_dict(f) for f in prints.changed()]):
+                prints.refresh()  # submodules imported since: the new state to keep
         tampered = False
-        if self._function_fingerprint() != self._function_state:
+        if self._functions_changed():
             tampered = True
             for function, code, defaults, kwdefaults in zip(self._functions,
                                                             *self._function_values):
                 if function.__code__ is not code:
-                    self._note(f"the code of {function.__qualname__} was replaced")
+                    self._note(f"the code of {function.__qualname__} was replaced",
+                               function.__qualname__)
                     function.__code__ = code
                 function.__defaults__, function.__kwdefaults__ = defaults, kwdefaults
-        if list(_ids(map(_get_contents, self._cells))) != self._cell_state:
+        if self._cells_changed():
             tampered = True
             for cell, value in zip(self._cells, self._cell_values):
                 cell.cell_contents = value
@@ -269,36 +373,37 @@ class Guard:
 
     def _restore_sys(self):
         for name, value in self._sys_hooks.items():
-            if not _same(value, getattr(sys, name, None)):
+            if not same(value, getattr(sys, name, None)):
                 setattr(sys, name, value)
                 self._note(f"sys.{name} was replaced")
         trace, profile, thread_trace, thread_profile = self._trace
-        if sys.gettrace() is not trace or sys.getprofile() is not profile:
+        if self._depth:  # inside a student's call the grader's watch is the profile function
+            profile = self._watch_function
+        if _gettrace() is not trace or _getprofile() is not profile:
             self._note("a trace or profile function was set")
-        sys.settrace(trace)
-        sys.setprofile(profile)
-        threading.settrace(thread_trace)
-        threading.setprofile(thread_profile)
-        for current, old in zip((sys.meta_path, sys.path_hooks), self._import_hooks):
-            if current != old:
+            _settrace(trace)
+            _setprofile(profile)
+        _thread_settrace(thread_trace)
+        _thread_setprofile(thread_profile)
+        for current, old in zip((_meta_path, _path_hooks), self._import_hooks):
+            if len(current) != len(old) or not _all_same(current, old):
                 current[:] = old
                 self._note("the import system's hooks were changed")
-        for name, module in list(sys.modules.items()):
-            old = self._sys_modules.get(name, _MISSING)
-            if old is _MISSING:
-                if self._is_protected(name) and not self._real_module(name, module):
-                    del sys.modules[name]
-                    self._note(f"sys.modules[{name!r}] was added")
+        for name, module in list(_modules.items()):
+            old = self._sys_modules.get(name, MISSING)
+            if old is MISSING:
+                if self._is_protected(name) and not self._real_module(module):
+                    del _modules[name]
+                    self._note(f"_modules[{name!r}] was added")
             elif module is not old:
-                sys.modules[name] = old
-                self._note(f"sys.modules[{name!r}] was replaced")
+                _modules[name] = old
+                self._note(f"_modules[{name!r}] was replaced")
         for name, old in self._sys_modules.items():
-            if name not in sys.modules and self._is_protected(name):
-                sys.modules[name] = old
+            if name not in _modules and self._is_protected(name):
+                _modules[name] = old
 
-    def _real_module(self, name, module):
-        spec = getattr(module, "__spec__", None)
-        origin = getattr(spec, "origin", None) or ""
+    def _real_module(self, module):
+        origin = getattr(getattr(module, "__spec__", None), "origin", None) or ""
         return (type(module) is _ModuleType and bool(origin)
                 and origin not in self._cell_files and not origin.startswith("<"))
 
@@ -308,121 +413,58 @@ class Guard:
             current = dict(vars(obj))
             current.update(getattr(obj, "_trait_values", {}))
             for key, value in current.items():
-                old = state.get(key, _MISSING)
-                if _same(old, value) or not (callable(value) or callable(old)):
+                old = state.get(key, MISSING)
+                if same(old, value) or not (callable(value) or callable(old)):
                     continue
-                if old is _MISSING:
+                if old is MISSING:
                     if key in vars(obj):
                         delattr(obj, key)
                 else:
                     setattr(obj, key, old)
                 self._note(f"the kernel's {type(obj).__name__}.{key} was changed")
         for current, old in self._lists:
-            if list(_ids(current)) != list(_ids(old)):
+            if len(current) != len(old) or not _all_same(current, old):
                 current[:] = old
                 self._note("IPython's input, AST or event hooks were changed")
         for fingerprint in self._dicts:
-            self._restore_dict(fingerprint, "the kernel's handlers")
-        if (shell.custom_exceptions, shell.CustomTB) != self._custom_exc:
+            if fingerprint.changed():
+                self._restore_dict(fingerprint)
+        if not all(map(same, self._custom_exc, (shell.custom_exceptions, shell.CustomTB))):
             shell.custom_exceptions, shell.CustomTB = self._custom_exc
             self._note("an IPython custom exception handler was set")
 
-    def _restore_namespace(self):
+    def _put_back(self, values):
         ns = self._ns
-        for name, value in self._protected.items():
-            if not _same(value, ns.get(name, _MISSING)):
-                ns[name] = value
-                self._note(f"the instructor's name {name!r} was rebound or deleted")
-        for name in list(ns):
-            value = ns[name]
-            if name in self._protected or name.startswith("_ivrkit"):
-                continue
-            if isinstance(value, type):
-                if value.__module__ == "__main__" and value not in self._trusted_types:
-                    self._wrap_methods(value)
-            elif callable(value) and not isinstance(value, _ModuleType):
-                if id(value) not in self._wrapped:
-                    ns[name] = self._wrap(value)
-            elif name in self._student_names:
-                problem = self._untrusted(value)
-                if problem:
+        for name, value in values.items():
+            if not same(value, ns.get(name, MISSING)):
+                if value is MISSING:
                     del ns[name]
-                    self._note(f"{name!r} was removed before the tests: it holds {problem}")
-
-    def _check_threads(self):
-        frames = sys._current_frames()
-        for thread in threading.enumerate():
-            if thread.ident in self._threads or not thread.is_alive():
-                continue
-            frame = frames.get(thread.ident)
-            while frame is not None:
-                if frame.f_code.co_filename in self._cell_files:
-                    raise RuntimeError(
-                        f"your code left a background thread running ({thread.name}); "
-                        f"stop your threads before the tests run, they could interfere "
-                        f"with grading")
-                frame = frame.f_back
+                else:
+                    ns[name] = value
+                self._note(f"the instructor's name {name!r} was rebound or deleted", name)
 
     def restore(self):
-        """Put everything snapshotted back; raise RuntimeError if student threads still run."""
+        """Put everything snapshotted back; raise RuntimeError if student threads still run.
+
+        The instructor's names get the values their cells last gave them, and the functions
+        the student defined since the last restore are wrapped.
+        """
         self._restore_sys()
         self._restore_modules()
         self._restore_shell()
-        self._restore_namespace()
+        self._put_back(self._protected)
+        self._wrap_namespace()
         self._check_threads()
+        self._restored = True
 
-    # --- student functions and their results ----------------------------------------------------
-
-    def _untrusted(self, value, budget=None):
-        budget = [100_000] if budget is None else budget
-        budget[0] -= 1
-        if budget[0] < 0 or isinstance(value, _PLAIN) and type(value) in _PLAIN:
-            return None
-        kind = type(value)
-        for cls in kind.__mro__:
-            if cls.__module__ == "__main__" and cls not in self._trusted_types:
-                return f"an object of class {kind.__name__} defined in your notebook"
-        if kind in (list, tuple, set, frozenset) or isinstance(value, tuple):
-            items = value
-        elif kind is dict:
-            items = [*value.keys(), *value.values()]
-        elif kind.__name__ == "ndarray" and value.dtype == object:
-            items = value.ravel().tolist()
-        elif hasattr(kind, "__dataclass_fields__"):
-            items = [getattr(value, field, None) for field in kind.__dataclass_fields__]
-        else:
-            return None
-        for item in items:
-            problem = self._untrusted(item, budget)
-            if problem:
-                return problem
-        return None
-
-    def _wrap_methods(self, cls):
-        for key, value in list(vars(cls).items()):
-            if type(value) is _FunctionType and id(value) not in self._wrapped:
-                type.__setattr__(cls, key, self._wrap(value))
-
-    def _wrap(self, function):
-        guard = self
-
-        @functools.wraps(function)
-        def call(*args, **kwargs):
-            try:
-                value = function(*args, **kwargs)
-            finally:
-                guard.restore()
-            problem = guard._untrusted(value)
-            if problem:
-                name = getattr(function, "__name__", "your function")
-                raise TypeError(f"{name}() returned {problem}; return numbers, arrays, "
-                                f"strings, lists, tuples or dicts of those instead")
-            return value
-
-        self._wrapped.add(id(call))
-        return call
-
-    # --- verdicts -------------------------------------------------------------------------------
+    def _after_call(self, names):
+        # After a student's function: the instructor's names as they were when it was called
+        # (the caller, a test, may have rebound them itself), everything else as snapshotted.
+        self._restore_sys()
+        self._restore_modules()
+        self._restore_shell()
+        self._put_back(names)
+        self._check_threads()
 
     def verdict(self, nonce):
         """Publish ``nonce`` and the tampering undone so far: this cell ran to its end."""

@@ -315,16 +315,27 @@ def test_import_grading_loads_no_ipython():
     assert result.stdout.strip() == "[]"
 
 
+@pytest.fixture(scope="module")
+def real_grades(tmp_path_factory):
+    """Grade every real solution notebook as it is and as released, in one batch."""
+    folder = tmp_path_factory.mktemp("real")
+    (folder / "full").mkdir()
+    (folder / "student").mkdir()
+    paths = []
+    for solution in REAL_SOLUTIONS:
+        (folder / "full" / solution.name).write_bytes(solution.read_bytes())
+        (folder / "student" / solution.name).write_text(coursework.released_text(solution),
+                                                         encoding="utf-8")
+        paths += [folder / "full" / solution.name, folder / "student" / solution.name]
+    grades = grading.grade(paths, ROOT / "solutions", timeout=900, jobs=2)
+    return {(Path(g.submission).parent.name, Path(g.submission).name): g for g in grades}
+
+
 @pytest.mark.parametrize("solution", REAL_SOLUTIONS or [pytest.param(None, marks=pytest.mark.skip(
     reason="no solutions/*.ipynb yet"))], ids=lambda path: getattr(path, "name", "none"))
-def test_real_solution_full_marks_and_student_version_zero(solution, tmp_path):
-    student = tmp_path / "student" / solution.name
-    student.parent.mkdir()
-    student.write_text(coursework.released_text(solution), encoding="utf-8")
-    full = tmp_path / "full" / solution.name
-    full.parent.mkdir()
-    full.write_bytes(solution.read_bytes())
-    solved, stub = grading.grade([full, student], solution.parent, timeout=600, jobs=2)
+def test_real_solution_full_marks_and_student_version_zero(solution, real_grades):
+    solved = real_grades["full", solution.name]
+    stub = real_grades["student", solution.name]
     assert solved.max_score > 0, f"{solution.name} has no graded tests"
     assert solved.score == solved.max_score, (
         f"{solution.name} solution: expected {solved.max_score} points, got {solved.score}; "
