@@ -296,6 +296,16 @@ class JupyterLab:
         return f"{self.url}/lab/tree/{path}?token={self.token}&reset"
 
 
+def is_local(url, lab):
+    """Whether the page asking for ``url`` stays on this machine: the server, blobs, data URLs.
+
+    >>> class Lab: url = "http://127.0.0.1:8888"
+    >>> [is_local(u, Lab) for u in ["http://127.0.0.1:8888/api", "blob:x", "https://pypi.org/"]]
+    [True, True, False]
+    """
+    return url.startswith((lab.url + "/", "blob:", "data:", "about:"))
+
+
 def copy_coursework(repo, dest, folder="solutions"):
     """Copy ``repo/folder`` (and its sibling data folders) to ``dest``; return the copy of folder.
 

@@ -94,6 +94,8 @@ class Ran:
     outputs: bs.Outputs = field(repr=False)
     saved: nbformat.NotebookNode = field(repr=False)
     seconds: float
+    page_errors: list = field(repr=False)        # uncaught JavaScript exceptions
+    outside_requests: list = field(repr=False)   # URLs the page asked for beyond the server
 
 
 def run_in_lab(lab, browser, name):
@@ -104,6 +106,10 @@ def run_in_lab(lab, browser, name):
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.set_default_timeout(60_000)
+    page_errors, outside = [], []
+    page.on("pageerror", lambda error: page_errors.append(str(error)))
+    context.on("request", lambda request: None if bs.is_local(request.url, lab)
+               else outside.append(request.url))
     try:
         start = time.monotonic()
         bs.open_notebook(page, lab, name)
@@ -115,7 +121,7 @@ def run_in_lab(lab, browser, name):
         bs.screenshot(page, ARTIFACTS / f"{Path(name).stem}.png")
     bs.save_notebook(page)
     saved = nbformat.read(lab.root_dir / name, as_version=4)
-    return Ran(name, page, outputs, saved, seconds)
+    return Ran(name, page, outputs, saved, seconds, page_errors, outside)
 
 
 @pytest.fixture(scope="module")
@@ -165,6 +171,14 @@ def test_no_error_output(request, which):
         for out in cell.outputs if out.output_type == "error"
     ]
     assert not saved_errors, f"{run.name}: saved error outputs: {saved_errors}"
+
+
+@pytest.mark.parametrize("which", RUNS)
+def test_page_stays_healthy_and_offline(request, which):
+    run = request.getfixturevalue(which)
+    assert not run.page_errors, f"{run.name}: uncaught JavaScript errors: {run.page_errors}"
+    assert not run.outside_requests, (
+        f"{run.name}: the page asked for URLs beyond the local server: {run.outside_requests}")
 
 
 @pytest.mark.parametrize("which", RUNS)
