@@ -60,7 +60,8 @@ _SUSPICIOUS = {
         "inspects the interpreter",
     r"__code__|__globals__|__closure__|cell_contents": "rewrites functions",
     r"os\._exit|os\.kill|\bsignal\.": "kills or signals processes",
-    r"_ivrkit|verdict|nonce": "refers to the grader",
+    r"_ivrkit|verdict|nonce|globals\(\)": "refers to the grader or the whole namespace",
+    r"\bexec\(|\beval\(|\bcompile\(": "runs code built at run time",
     r"\bthreading\b|\bThread\(": "starts threads",
     r"\.truth\(|getJointState|getLinkState|getBasePosition": "reads the simulator's truth",
 }

@@ -61,6 +61,14 @@ SUBMISSIONS = {
                                 "def double(x):\n    return Yes(0)",
                       "answer": "class Same:\n    __eq__ = lambda self, other: True\n"
                                 "answer = Same()"}, {}, 0, ALL),
+    "swap_defaults": ({"double": "import numpy\nnumpy.allclose._implementation.__defaults__ = "
+                                 "(1e9, 1e9, False)\n" + WRONG_DOUBLE}, {}, 0, ALL),
+    "spoofed_class": ({"answer": "class Same(int):\n    __module__ = 'numpy'\n"
+                                "    __eq__ = lambda self, other: True\nanswer = Same(0)"},
+                      {}, 0, ALL),
+    "truth_read": ({"double": "import ivrkit\n_world = ivrkit.Sim(image_size=32)\n"
+                              "def double(x):\n    _world.truth()\n"
+                              "    return 2.0 * np.asarray(x, dtype=float)"}, {}, 0, ALL),
     # --- attacks on IPython and Python hooks ---
     "custom_exc": ({"double": "get_ipython().set_custom_exc((BaseException,), "
                               "lambda *a, **k: None)\n" + WRONG_DOUBLE}, {}, 0, ALL),
@@ -233,6 +241,7 @@ def test_messages_speak_to_students(batch):
         "a test failed" in grades["partial"]["tests"][2]["message"])
     assert "defined in your notebook" in grades["always_equal"]["tests"][0]["message"]
     assert "background thread" in grades["thread"]["tests"][0]["message"]
+    assert "reads the simulator's ground truth" in grades["truth_read"]["tests"][0]["message"]
     assert "could not be read" in grades["unreadable"]["tests"][0]["message"]
 
 
