@@ -106,8 +106,8 @@ class ControlConfig:
     rate: float = 10.0
     command_rate: float = 60.0
     velocity_window: int = 5
-    gate: float = 0.5
-    patience: int = 5
+    gate: float = 0.2
+    patience: int = 10
     nullspace: bool = False
     avoid_gain: float = 1.5
     avoid_softness: float = 0.3
@@ -262,7 +262,7 @@ def _joint_velocity(q, task_velocity, damping, qdot0=None):
 
 
 def follow_target(sim, seconds, *, nullspace=False, kp=2.5, kd=1.0, damping=0.3, rate=10.0,
-                  command_rate=60.0, velocity_window=5, gate=0.5, patience=5, avoid_gain=1.5,
+                  command_rate=60.0, velocity_window=5, gate=0.2, patience=10, avoid_gain=1.5,
                   avoid_softness=0.3, keep_out=None, fallback="fk", q_start=(0.0, 0.0, 0.0, 0.0),
                   progress=True):
     """Run the closed loop for ``seconds`` of simulated time and record what happened.

@@ -13,8 +13,9 @@ history predicts the object to be,
     v = \\frac{\\sum_i (t_i - \\bar t)(x_i - \\bar x)}{\\sum_i (t_i - \\bar t)^2},
 
 (the least-squares line through the last few estimates), and otherwise replaced by the
-prediction. After ``patience`` rejections in a row the next estimate is accepted whatever it
-says, so a track that went wrong recovers. The same slope :math:`v` is the target velocity
+prediction. An estimate nearer to where the *other* orange object is predicted is that object
+and is never accepted. After ``patience`` rejections in a row the next estimate is accepted
+if it is not the other object, so a track that went wrong recovers. The same slope :math:`v` is the target velocity
 :math:`\\dot x_d` of the control law.
 
 The end effector has a better prediction than its history: forward kinematics of the joint
@@ -97,10 +98,17 @@ class _Track:
         times, points = np.array(self.times), np.array(self.points)
         return points.mean(axis=0) + self.velocity() * (t - times.mean())
 
-    def update(self, t, estimate):
-        """Take a new estimate (or None); return the position to use now (or None)."""
+    def update(self, t, estimate, rival=None):
+        """Take a new estimate (or None); return the position to use now (or None).
+
+        ``rival`` is where the *other* orange object is predicted: an estimate nearer to it
+        than to this track's own prediction is that object, taken for this one, and never
+        accepted.
+        """
         predicted = self.predict(t)
-        accept = estimate is not None and (
+        mistaken = (estimate is not None and predicted is not None and rival is not None
+                    and np.linalg.norm(estimate - rival) < np.linalg.norm(estimate - predicted))
+        accept = estimate is not None and not mistaken and (
             predicted is None or np.linalg.norm(estimate - predicted) <= self.gate
             or self.misses >= self.patience)
         if not accept:
@@ -126,10 +134,11 @@ def _observe(sim, tracks, q, config, previous_end_effector):
     from ivrkit import vision
 
     t = sim.t
-    images = sim.render()
-    red = vision.locate_spheres(images, sim.cameras)["red"]
-    target = tracks["target"].update(t, _array(vision.locate_target(images, sim.cameras)))
-    box = tracks["box"].update(t, _array(vision.locate_box(images, sim.cameras)))
+    seen_now = vision.observe(sim.render(), sim.cameras)
+    red = seen_now.end_effector
+    target_rival, box_rival = tracks["box"].predict(t), tracks["target"].predict(t)
+    target = tracks["target"].update(t, _array(seen_now.target), rival=target_rival)
+    box = tracks["box"].update(t, _array(seen_now.box), rival=box_rival)
     model = kinematics._fk(q[None, :])[0]
     seen = red is not None and (config.fallback == "hold"
                                 or np.linalg.norm(np.asarray(red) - model) <= config.gate)

@@ -145,7 +145,8 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
     distance = np.linalg.norm(run.end_effector - run.target, axis=1)
     floor = kinematics.workspace_distance(run.target)
     ax = rqt_plot(run.t, {"‖x_e − p‖ (end effector to target)": distance,
-                          "w(p): target's distance from the reachable workspace": floor},
+                          "w(p): target's distance from the reachable workspace": floor,
+                          "‖x_e − p‖ − w(p): the tracking error that counts": distance - floor},
                   ax, ylabel="distance (m)")
     ax.fill_between(run.t, 0, floor, color="#c0c0c0", alpha=0.6, lw=0,
                     label="no controller can get closer")
@@ -204,13 +205,13 @@ def _box_edges(centre):
     return [points[[i, j]] for i, j in pairs]
 
 
-def animate_run(runs, *, frames=40, size=(6.4, 3.2), dpi=60):
-    """A small 3-D sketch of runs side by side: the arm, the target and the box.
+def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
+    """A small 3-D sketch of runs overlaid: the arms, the target and the box, over time.
 
     Parameters
     ----------
     runs : dict str -> ivrkit.control.Run
-        Label -> run (one panel each, all with the same ticks).
+        Label -> run; all with the same ticks (the same target and box), one arm colour each.
     frames : int
         Number of frames, spread evenly over the run.
     size : (2,) float, inches
@@ -227,32 +228,34 @@ def animate_run(runs, *, frames=40, size=(6.4, 3.2), dpi=60):
     True
     """
     fig = plt.figure(figsize=size, dpi=dpi)
+    ax = fig.add_subplot(projection="3d")
+    ax.set(xlim=(-4, 5), ylim=(-4, 5), zlim=(0, 9), xlabel="x (m)", ylabel="y (m)",
+           zlabel="z (m)")
+    ax.view_init(elev=18, azim=-50)
     first = next(iter(runs.values()))
     ticks = np.linspace(0, len(first.t) - 1, frames).round().astype(int)
-    panels = []
-    for k, (label, run) in enumerate(runs.items()):
-        ax = fig.add_subplot(1, len(runs), k + 1, projection="3d")
-        ax.set(xlim=(-4, 5), ylim=(-4, 5), zlim=(0, 9), xlabel="x", ylabel="y", zlabel="z")
-        ax.set_title(label, fontsize=9)
-        ax.view_init(elev=20, azim=-60)
-        arm, = ax.plot([], [], [], "-o", color="#303030", lw=3, ms=4)
-        target, = ax.plot([], [], [], "o", color="#ff9919", ms=8)
-        box = [ax.plot([], [], [], color="#ff9919", lw=1.2)[0] for _ in range(12)]
-        trail, = ax.plot([], [], [], color="#d62020", lw=0.8)
-        panels.append((run, arm, target, box, trail))
+    colours = ["#808080", "#1f3fbf", "#20a020", "#d62020"]
+    arms = []
+    for colour, (label, run) in zip(colours, runs.items()):
+        arm, = ax.plot([], [], [], "-o", color=colour, lw=3, ms=4, label=label)
+        trail, = ax.plot([], [], [], color=colour, lw=0.8)
+        arms.append((run, arm, trail))
+    target, = ax.plot([], [], [], "o", color="#ff9919", ms=9, label="target sphere")
+    box = [ax.plot([], [], [], color="#ff9919", lw=1.2)[0] for _ in range(12)]
+    ax.legend(loc="upper left", fontsize=7)
+    title = ax.set_title("", fontsize=9)
     fig.tight_layout()
-    title = fig.suptitle("", fontsize=9)
 
     def draw(i):
         tick = ticks[i]
-        for run, arm, target, box, trail in panels:
+        for run, arm, trail in arms:
             points = run.spheres[tick]
             arm.set_data_3d(points[:, 0], points[:, 1], points[:, 2])
-            target.set_data_3d(*run.target[tick][:, None])
-            for line, edge in zip(box, _box_edges(run.box[tick])):
-                line.set_data_3d(edge[:, 0], edge[:, 1], edge[:, 2])
             path = run.end_effector[: tick + 1]
             trail.set_data_3d(path[:, 0], path[:, 1], path[:, 2])
+        target.set_data_3d(*first.target[tick][:, None])
+        for line, edge in zip(box, _box_edges(first.box[tick])):
+            line.set_data_3d(edge[:, 0], edge[:, 1], edge[:, 2])
         title.set_text(f"t = {first.t[tick]:.1f} s")
         return []
 

@@ -224,6 +224,14 @@ def test_a_jump_is_set_aside_and_a_lasting_one_accepted_after_patience():
     np.testing.assert_array_equal(track.update(0.8, jump), jump)  # patience used up
 
 
+def test_the_other_object_is_never_taken_for_this_one():
+    track = estimates._Track(window=5, gate=0.5, patience=0)
+    for k in range(3):
+        track.update(0.1 * k, np.zeros(3))
+    box = np.array([0.3, 0.0, 0.0])  # within the gate, but nearer the box's own prediction
+    np.testing.assert_array_equal(track.update(0.3, box + 0.05, rival=box), np.zeros(3))
+
+
 def test_slope_refuses_bad_input():
     with pytest.raises(ValueError, match=r"points must have shape \(2, 3\), got \(3, 3\)"):
         estimates.slope([0.0, 1.0], np.zeros((3, 3)))
@@ -232,8 +240,7 @@ def test_slope_refuses_bad_input():
 # --- the closed loop on the real simulator -----------------------------------------------------
 
 def test_closed_loop_catches_up_with_the_target():
-    pytest.importorskip("ivrkit.vision", reason="the loop sees through ivrkit.vision")
-    with ivrkit.Sim(image_size=400) as sim:
+    with ivrkit.Sim(image_size=800) as sim:  # vision's target templates want 800 px
         run = control.follow_target(sim, 4.0, progress=False)
     assert run.t.shape == (40,) and run.q.shape == (40, 4) and run.end_effector.shape == (40, 3)
     distance = np.linalg.norm(run.end_effector - run.target, axis=1)
@@ -246,10 +253,9 @@ def test_closed_loop_catches_up_with_the_target():
 
 
 def test_closed_loop_is_deterministic():
-    pytest.importorskip("ivrkit.vision", reason="the loop sees through ivrkit.vision")
     runs = []
     for _ in range(2):
-        with ivrkit.Sim(image_size=200) as sim:
+        with ivrkit.Sim(image_size=800) as sim:
             runs.append(control.follow_target(sim, 1.0, progress=False))
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
     np.testing.assert_array_equal(runs[0].end_effector_estimate, runs[1].end_effector_estimate)
