@@ -28,6 +28,8 @@ import os
 import sys
 import time
 
+import numpy as np
+
 from ivrkit import bench_accuracy, bench_speed
 from ivrkit.bench_results import BenchResult, machine_info, to_json, to_markdown
 
@@ -133,12 +135,17 @@ def plot(result, path):
     else:
         ax.text(0.5, 0.5, "vision not measured", ha="center", transform=ax.transAxes)
     limit = bench_accuracy.JOINT_ERROR_LIMIT
-    for sign in (1, -1):
-        ax.axhline(sign * limit, color="grey", ls="--", lw=0.8,
-                   label=f"course requirement ±{limit:g} rad" if sign > 0 else None)
-    ax.set(xlabel="time (s)", ylabel="joint-angle error (rad)",
-           title="Joint-angle errors over the sinusoidal motion (fixed lighting)")
-    ax.legend(loc="upper right", fontsize="small")
+    title = "Joint-angle errors over the sinusoidal motion (fixed lighting)"
+    peak = np.nanmax(np.abs(error)) if vision is not None and vision.series else 0.0
+    if peak > limit / 4:
+        for sign in (1, -1):
+            ax.axhline(sign * limit, color="grey", ls="--", lw=0.8,
+                       label=f"course requirement ±{limit:g} rad" if sign > 0 else None)
+    else:  # drawn to scale the requirement would flatten the errors into one line
+        title += f"; the course asks for < {limit:g} rad"
+    ax.set(xlabel="time (s)", ylabel="joint-angle error (rad)", title=title)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize="small")
     if panels == 2:
         series, ax = control.series, axes[1]
         ax.plot(series["t"], series["distance"], label="tracking error ‖x_e − p‖")

@@ -51,8 +51,10 @@ VISION_ROWS = (
 )
 
 CONTROL_ROWS = (
-    ("tracking error ‖x_e − p‖, median", "m", "figs. 6–8 (plots only)", None),
-    ("unreachable-workspace floor w(p), median", "m", "", None),
+    ("tracking error ‖x_e − p‖, RMS", "m", "figs. 6–8 (plots only)", None),
+    ("tracking error ‖x_e − p‖, max", "m", "", None),
+    ("unreachable-workspace floor w(p), RMS", "m", "", None),
+    ("unreachable-workspace floor w(p), max", "m", "", None),
     ("tracking error above the floor, RMS", "m", "", None),
     ("tracking error above the floor, RMS, with null space", "m", "figs. 9–11 (plots only)",
      None),
@@ -89,8 +91,11 @@ def optional(module_name, attributes=()):
     return module, None
 
 
-def _vision_estimates(vision, images, cameras):
+def _vision_estimates(vision, images, cameras, previous=None):
     """One run of the vision pipeline: spheres, joint angles and target from two images.
+
+    Uses :func:`ivrkit.vision.observe` (each image classified once) where it exists, else
+    ``locate_spheres``, ``joint_angles`` and ``locate_target`` one after the other.
 
     Parameters
     ----------
@@ -98,6 +103,8 @@ def _vision_estimates(vision, images, cameras):
         :mod:`ivrkit.vision`.
     images : pair of (H, W, 3) uint8
     cameras : pair of ivrkit.Camera
+    previous : (3,) float, radians, optional
+        The previous tick's joint estimate (it stands in for what hidden spheres cannot tell).
 
     Returns
     -------
@@ -105,13 +112,18 @@ def _vision_estimates(vision, images, cameras):
         ``"sphere_<colour>"`` -> (3,) or None, ``"joints"`` -> (3,) or None (if the spheres
         did not allow an estimate), ``"target"`` -> (3,) or None.
     """
-    spheres = vision.locate_spheres(images, cameras)
+    if hasattr(vision, "observe"):
+        seen = vision.observe(images, cameras, previous=previous)
+        spheres, joints, target = seen.spheres, seen.joints, seen.target
+    else:
+        spheres = vision.locate_spheres(images, cameras)
+        try:
+            joints = vision.joint_angles(spheres)
+        except ValueError:  # too few spheres seen: no estimate this tick
+            joints = None
+        target = vision.locate_target(images, cameras)
     estimates = {f"sphere_{colour}": spheres.get(colour) for colour in world.SPHERE_COLOURS}
-    try:
-        estimates["joints"] = vision.joint_angles(spheres)
-    except ValueError:  # too few spheres seen: no estimate this tick
-        estimates["joints"] = None
-    estimates["target"] = vision.locate_target(images, cameras)
+    estimates.update(joints=joints, target=target)
     return estimates
 
 
@@ -147,8 +159,12 @@ def measure_vision(*, seconds=30.0, rate=10.0, image_size=800, lighting="fixed",
     if vision is None or recorder is None:
         return missing_section(key, title, VISION_ROWS, missing or missing_recorder)
 
+    previous = [None]
+
     def observe(images, cameras):
-        return _vision_estimates(vision, images, cameras)
+        estimates = _vision_estimates(vision, images, cameras, previous[0])
+        previous[0] = estimates["joints"]
+        return estimates
 
     try:
         with Sim(image_size=image_size, lighting=lighting) as sim:
@@ -259,7 +275,7 @@ def measure_control(*, seconds=30.0, image_size=800, after=3.0, progress=False):
         clearance.
 
     >>> [row.name for row in measure_control(seconds=0.2).rows][:1]
-    ['tracking error ‖x_e − p‖, median']
+    ['tracking error ‖x_e − p‖, RMS']
     """
     title = (f"Control ({seconds:g} s per run, {image_size} px, vision in the loop; "
              f"tracking over t ≥ {after:g} s)")
@@ -280,13 +296,16 @@ def measure_control(*, seconds=30.0, image_size=800, after=3.0, progress=False):
     except Exception as error:
         return missing_section("control", title, CONTROL_ROWS, _failed(error))
     plain, avoiding = runs[False], runs[True]
+    after = min(after, float(plain.t[-1]))  # a run shorter than `after` keeps its last tick
     late = plain.t >= after - 1e-9
     distance = np.linalg.norm(plain.end_effector - plain.target, axis=1)
     floor = workspace.workspace_distance(plain.target)
     after_text = f"t ≥ {after:g} s"
     values_notes = [
-        (_percentile(distance[late], 50), after_text),
-        (_percentile(floor[late], 50), "no controller can do better"),
+        (_rms(distance[late]), after_text),
+        (float(np.max(distance[late])), after_text),
+        (_rms(floor[late]), "no controller can do better"),
+        (float(np.max(floor[late])), "the target leaves the workspace"),
         (plain.rms_tracking_error(after=after), "Run.rms_tracking_error"),
         (avoiding.rms_tracking_error(after=after), "Run.rms_tracking_error"),
         (float(np.min(plain.clearance)), "arm surface to box surface, truth"),

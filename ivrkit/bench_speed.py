@@ -86,7 +86,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     Section
         Milliseconds per vision tick, per bare render pair, per vision pipeline run (medians);
         the tick's cost relative to the bare renders (median of the per-tick ratios); and real-time
-        factors, simulated over wall-clock seconds.
+        factors, simulated seconds over wall-clock (and over CPU) seconds.
 
     >>> section = measure_tick(ticks=1, image_size=32)
     >>> section.rows[2].name, section.rows[2].value > 0
@@ -96,27 +96,30 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
 
     vision, vision_missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
                                                          "locate_target"))
-    tick_ms, bare_ms, vision_ms = [], [], []
+    tick_ms, tick_cpu_ms, bare_ms, vision_ms = [], [], [], []
+    previous = None
     with Sim(image_size=image_size) as sim, _BareRobot(image_size) as bare:
         sim.render()
         bare.render()
         for _ in _progress(range(ticks), progress, "vision ticks"):
             sim.command(trajectories.sinusoidal_joints(sim.t))
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             sim.step(interval)
             images = sim.render()
             tick_ms.append((time.perf_counter() - start) * 1000)
+            tick_cpu_ms.append((time.process_time() - start_cpu) * 1000)
             bare.set_joints(sim.truth().joints)
             start = time.perf_counter()
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
             if vision is not None:
                 start = time.perf_counter()
-                _vision_estimates(vision, images, sim.cameras)
+                previous = _vision_estimates(vision, images, sim.cameras, previous)["joints"]
                 vision_ms.append((time.perf_counter() - start) * 1000)
     tick_ms, bare_ms = np.array(tick_ms), np.array(bare_ms)
     ratio = np.median(tick_ms / bare_ms)
     real_time = interval * 1000 / np.median(tick_ms)
+    real_time_cpu = interval * 1000 / max(np.median(tick_cpu_ms), 1e-3)
     size = f"{image_size} px"
     rows = [
         _timing_row(f"vision tick: step({interval:g}) + render() of both cameras, {size}", tick_ms,
@@ -126,9 +129,12 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         Row("vision tick / bare renders", float(ratio), "x", limit=TICK_COST_LIMIT,
             note="median of per-tick ratios"),
         Row("real-time factor of a vision tick", float(real_time), "x", limit=REAL_TIME_LIMIT,
-            below=False, note=(f"{interval:g} s simulated / median tick; best tick "
+            below=False, note=(f"{interval:g} s simulated / median wall-clock tick; best tick "
                                f"{interval * 1000 / tick_ms.min():.2f} x"),
             details={"best": float(interval * 1000 / tick_ms.min())}),
+        Row("real-time factor of a vision tick, CPU time", float(real_time_cpu), "x",
+            limit=REAL_TIME_LIMIT, below=False,
+            note="median process CPU time per tick: what other processes' load does not change"),
     ]
     if vision is None:
         rows += [Row("vision pipeline per tick", None, "ms", note=vision_missing),
