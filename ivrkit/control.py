@@ -46,11 +46,11 @@ from ivrkit._checks import check_array, check_choice, check_int, check_number
 _LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
 
 #: Default keep-out distance (m) between the end effector's centre and the box's surface when
-#: avoiding the box: the red sphere (r 0.3) then stays >= 1.4 m clear, 0.2 m more than the
-#: target's own closest approach allows.
+#: avoiding the box. The target passes 1.54 m from the box's surface, so a red sphere (r 0.3)
+#: sitting on it would come within 1.24 m; kept out at 1.7 m it stays about 1.4 m clear.
 KEEP_OUT = 1.7
 
-#: Where the end effector is taken to be when vision cannot see it clearly.
+#: Where the end effector is taken to be when vision does not find it (:mod:`ivrkit.estimates`).
 FALLBACKS = ("fk", "hold")
 
 
@@ -141,11 +141,13 @@ class Run:
     q : (n, 4) float, radians
         Joint angles commanded at each tick.
     end_effector, end_effector_estimate : (n, 3) float, m
-        The red sphere's true centre, and where vision saw it.
+        The red sphere's true centre, and where the controller took it to be (vision's estimate,
+        or the fallback where vision did not find it, see ``end_effector_seen``).
     target, target_estimate : (n, 3) float, m
-        The orange sphere's true centre, and where vision saw it.
+        The orange sphere's true centre, and where the controller took it to be (vision's
+        estimate, or its track's prediction where that was set aside; NaN before the first).
     box, box_estimate : (n, 3) float, m
-        The box's true centre, and where vision saw it (NaN where the loop did not look).
+        The same for the box.
     clearance : (n,) float, m
         True gap between the arm (links and spheres) and the box.
     spheres : (n, 4, 3) float, m
@@ -188,10 +190,12 @@ class Run:
         return float(np.sqrt(np.mean(self.tracking_error()[keep] ** 2)))
 
     def __repr__(self):
-        span = f"t={self.t[0]:.1f}..{self.t[-1]:.1f} s" if len(self.t) else "empty"
-        return (f"Run({len(self.t)} ticks, {span}, nullspace={self.config.nullspace}, "
-                f"rms tracking error {self.rms_tracking_error(after=self.t[0] + 3.0):.3f} m, "
-                f"min clearance {self.clearance.min():.2f} m)") if len(self.t) > 0 else "Run(empty)"
+        if len(self.t) == 0:
+            return "Run(empty)"
+        return (f"Run({len(self.t)} ticks, t={self.t[0]:.1f}..{self.t[-1]:.1f} s, "
+                f"nullspace={self.config.nullspace}, rms tracking error "
+                f"{self.rms_tracking_error(after=self.t[0] + 3.0):.3f} m, "
+                f"min clearance {self.clearance.min():.2f} m)")
 
 
 def joint_velocity(q, end_effector, target, target_velocity, *, kp, kd, damping, qdot0=None):

@@ -278,4 +278,5 @@ def _example_run(n=30):
                                                  spheres.transpose(1, 0, 2))), box)
     return Run(t=t, q=q, end_effector=spheres[:, 3], end_effector_estimate=spheres[:, 3],
                target=target, target_estimate=target, box=box, box_estimate=box,
-               clearance=clearance, spheres=spheres, joints=q, config=ControlConfig())
+               clearance=clearance, spheres=spheres, joints=q, end_effector_seen=np.ones(n, bool),
+               config=ControlConfig())
