@@ -131,11 +131,11 @@ def _atomic_write(path, text):
         raise
 
 
-def test_columns(grades):
+def gradebook_columns(grades):
     """Return the gradebook's test columns, ``"notebook:grade_id"``, in notebook then cell order.
 
     >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("test_a", 1, 1, True, ""),))
-    >>> test_columns([grade])
+    >>> gradebook_columns([grade])
     ['01_x:test_a']
     """
     columns = {}
@@ -153,7 +153,7 @@ def gradebook_text(grades):
     submission,notebook,01_x:test_a,score,max_score
     s1.ipynb,01_x,1,1,2
     """
-    columns = test_columns(grades)
+    columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["submission", "notebook", *columns, "score", "max_score"])
@@ -305,7 +305,7 @@ def find_notebook(notebook_name, start=None):
 
 def _run_visible(source, namespace, name):
     try:
-        from ivrkit.grading_exec import python_source
+        from ivrkit.grading_plan import python_source
 
         source = python_source(source)
     except ImportError:  # plain Python without IPython: the source is plain Python too

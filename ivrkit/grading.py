@@ -12,19 +12,23 @@ How a submission is kept from earning points it did not earn
 1. The tests, hidden ones included, come from the solution notebook, never the submission;
    so does every instructor cell. From the submission only the code of its solution cells
    (matched by ``grade_id``) and the code cells the student added are taken
-   (:func:`ivrkit.grading_exec.assemble`). One kernel runs it all, once.
-2. Before the first student cell a guard (:mod:`ivrkit.grading_guard`) snapshots numpy, ivrkit,
+   (:func:`ivrkit.grading_plan.assemble`). One kernel runs it all, once
+   (:func:`ivrkit.grading_exec.execute`).
+2. Before the first student cell a guard (:mod:`ivrkit.grading_guard`, with its own copy of the
+   builtins) snapshots numpy, ivrkit,
    builtins and every package the instructor's cells use (module dicts, class methods,
-   function code), ``sys`` hooks, IPython's hooks (custom exception handlers, input and AST
-   transformers, events) and the instructor's names (test helpers). Before each test, and
-   each time a function the student defined returns, it puts all of that back.
+   function code and defaults), ``sys`` hooks, IPython's hooks (custom exception handlers,
+   input and AST transformers, events) and the instructor's names (test helpers). Before each
+   test and each instructor cell, and each time a function the student defined returns, it
+   puts all of that back (:mod:`ivrkit.grading_calls`); what an instructor cell does is kept.
 3. A test counts only if its cell published a fresh random nonce on its last line, its
    kernel reply says ``ok`` and it has no error output: an exception swallowed by a hook, a
    ``sys.exit``, a crash or a timeout all leave the nonce unpublished. What the student's code
    prints is never read; the verdict is reached here, outside the kernel.
 4. Results that are objects of the student's own classes are refused (an ``__eq__`` that
-   always says True cannot pass a comparison), and a background thread running student code
-   fails the tests.
+   always says True cannot pass a comparison); a graded function that calls the simulator's
+   truth itself (``Sim.truth``, pybullet's state getters) fails; a background thread running
+   student code fails the tests.
 5. The kernel runs in a temporary copy of the folder, the submission is only read, and the
    gradebook and feedback are written last, atomically, so files the student's code writes
    change nothing. Timeouts, ``os._exit`` and crashes cost the step that caused them; a new
@@ -142,7 +146,7 @@ def flags(sources):
 def score(plan, outcomes, *, timeout=None):
     """Return ``(tests, notes)``: a :class:`TestResult` per test of the plan, and notes.
 
-    >>> from ivrkit.grading_exec import Plan
+    >>> from ivrkit.grading_plan import Plan
     >>> score(Plan((), ()), [])
     ((), ())
     """
@@ -236,7 +240,8 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
 
 
 def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name):
-    from ivrkit.grading_exec import assemble, execute
+    from ivrkit.grading_exec import execute
+    from ivrkit.grading_plan import assemble
 
     plan = assemble(solution, notebook, solution_path.name)
     sources = [step.source for step in plan.steps if step.kind == "student"]
