@@ -231,7 +231,8 @@ def run(args):
         return 1
     if args.check:
         for path in result.written:
-            print(f"stale: {path} differs from what release would write")
+            state = "differs from" if path.is_file() else "is missing, unlike"
+            print(f"stale: {path} {state} what release would write")
         for path in result.orphaned:
             print(f"stale: {path} has no solution notebook in {args.solutions}")
         if result.stale:
