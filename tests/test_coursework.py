@@ -141,10 +141,14 @@ def test_broken_metadata(cells, message):
 def test_check_mode_names_stale_files(tmp_path, capsys):
     out = tmp_path / "notebooks"
     assert main(["release", str(TOY.parent), str(out), "--check"]) == 1
-    assert f"stale: {out / TOY.name} differs" in capsys.readouterr().out
+    assert f"stale: {out / TOY.name} is missing" in capsys.readouterr().out
     assert not out.exists(), "--check must write nothing"
     assert main(["release", str(TOY.parent), str(out)]) == 0
     assert main(["release", str(TOY.parent), str(out), "--check"]) == 0
+    (out / TOY.name).write_text((out / TOY.name).read_text() + " ")
+    assert main(["release", str(TOY.parent), str(out), "--check"]) == 1
+    assert f"stale: {out / TOY.name} differs" in capsys.readouterr().out
+    assert main(["release", str(TOY.parent), str(out)]) == 0
     (out / "99_orphan.ipynb").write_text("{}")
     assert main(["release", str(TOY.parent), str(out), "--check"]) == 1
     assert "99_orphan.ipynb has no solution notebook" in capsys.readouterr().out
