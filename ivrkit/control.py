@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import estimates, kinematics, nullspace, world
+from ivrkit import estimates, kinematics, nullspace, trajectories, world
 from ivrkit._checks import check_array, check_choice, check_int, check_number
 
 _LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
@@ -158,6 +158,12 @@ class Run:
     end_effector_seen : (n,) bool
         Whether ``end_effector_estimate`` came from vision (else from the ``fallback``).
     config : ControlConfig
+
+    Examples
+    --------
+    >>> run = _example_run()  # made up: the arm sweeps slowly, ignoring the target
+    >>> run.q.shape, round(run.rms_tracking_error(after=3.0), 2)
+    ((30, 4), 4.06)
     """
 
     t: np.ndarray
@@ -382,3 +388,19 @@ def _run(sim, seconds, config, observe, progress):
     spheres = dict(zip(world.SPHERE_COLOURS, columns["spheres"].transpose(1, 0, 2)))
     clearance = nullspace.arm_clearance(spheres, columns["box"])
     return Run(**columns, clearance=clearance, config=config)
+
+
+def _example_run(n=30):
+    """A made-up :class:`Run` (the arm on a slow sweep, no simulator) for examples."""
+    t = np.linspace(0.0, 29.0, n)
+    q = np.column_stack([0.2 * np.sin(t / 5), 0.4 * np.sin(t / 7), 0.5 * np.sin(t / 9),
+                         np.full(n, -1.0)])
+    spheres = np.stack([kinematics.joint_positions(q)[name] for name in world.SPHERE_COLOURS],
+                       axis=1)
+    target, box = trajectories.target_position(t), trajectories.box_position(t)
+    clearance = nullspace.arm_clearance(dict(zip(world.SPHERE_COLOURS,
+                                                 spheres.transpose(1, 0, 2))), box)
+    return Run(t=t, q=q, end_effector=spheres[:, 3], end_effector_estimate=spheres[:, 3],
+               target=target, target_estimate=target, box=box, box_estimate=box,
+               clearance=clearance, spheres=spheres, joints=q, end_effector_seen=np.ones(n, bool),
+               config=ControlConfig())

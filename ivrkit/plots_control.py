@@ -16,7 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation
 
-from ivrkit import kinematics, nullspace, trajectories, world
+from ivrkit import kinematics, nullspace, world
+from ivrkit.control import _example_run  # noqa: F401 (the examples below draw it)
 from ivrkit.plots import plot_xyz, rqt_plot
 
 _UNREACHABLE = {"color": "#f0c0c0", "alpha": 0.5, "lw": 0}
@@ -75,6 +76,7 @@ def shade_unreachable(ax, t, target):
     -------
     ax : matplotlib Axes
 
+    >>> from ivrkit import trajectories
     >>> t = np.linspace(0, 30, 31)
     >>> ax = shade_unreachable(plt.figure().add_subplot(), t, trajectories.target_position(t))
     >>> patch = ax.patches[0]
@@ -262,21 +264,3 @@ def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
     anim = animation.FuncAnimation(fig, draw, frames=len(ticks), interval=150, blit=False)
     plt.close(fig)
     return anim
-
-
-def _example_run(n=30):
-    """A made-up :class:`ivrkit.control.Run` (the arm on a slow sweep) for the examples above."""
-    from ivrkit.control import ControlConfig, Run
-
-    t = np.linspace(0.0, 29.0, n)
-    q = np.column_stack([0.2 * np.sin(t / 5), 0.4 * np.sin(t / 7), 0.5 * np.sin(t / 9),
-                         np.full(n, -1.0)])
-    spheres = np.stack([kinematics.joint_positions(q)[name] for name in world.SPHERE_COLOURS],
-                       axis=1)
-    target, box = trajectories.target_position(t), trajectories.box_position(t)
-    clearance = nullspace.arm_clearance(dict(zip(world.SPHERE_COLOURS,
-                                                 spheres.transpose(1, 0, 2))), box)
-    return Run(t=t, q=q, end_effector=spheres[:, 3], end_effector_estimate=spheres[:, 3],
-               target=target, target_estimate=target, box=box, box_estimate=box,
-               clearance=clearance, spheres=spheres, joints=q, end_effector_seen=np.ones(n, bool),
-               config=ControlConfig())

@@ -136,7 +136,7 @@ def test_every_reachable_point_is_at_distance_zero():
 
 def test_workspace_distance_never_exceeds_the_distance_to_a_reached_point():
     rng = np.random.default_rng(6)
-    cloud = fk_cloud()
+    cloud = fk_cloud(100_000)
     points = rng.uniform([-8, -8, -5], [8, 8, 11], size=(40, 3))
     to_cloud = np.linalg.norm(points[:, None] - cloud[None], axis=2).min(axis=1)
     distance = workspace.workspace_distance(points)
