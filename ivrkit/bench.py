@@ -155,7 +155,7 @@ def plot(result, path):
                 label="box clearance, null space")
         ax.set(xlabel="time (s)", ylabel="distance (m)",
                title="Closed-loop control with vision in the loop")
-        ax.legend(loc="upper right", fontsize="small")
+        ax.legend(loc="best", fontsize="small")
     for ax in axes:
         ax.grid(alpha=0.3)
     figure.savefig(path, dpi=110)

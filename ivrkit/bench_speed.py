@@ -96,7 +96,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
 
     vision, vision_missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
                                                          "locate_target"))
-    tick_ms, tick_cpu_ms, bare_ms, vision_ms = [], [], [], []
+    tick_ms, tick_cpu_ms, bare_ms, vision_ms, vision_cpu_ms = [], [], [], [], []
     previous = None
     with Sim(image_size=image_size) as sim, _BareRobot(image_size) as bare:
         sim.render()
@@ -113,9 +113,10 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
             if vision is not None:
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 previous = _vision_estimates(vision, images, sim.cameras, previous)["joints"]
                 vision_ms.append((time.perf_counter() - start) * 1000)
+                vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
     tick_ms, bare_ms = np.array(tick_ms), np.array(bare_ms)
     ratio = np.median(tick_ms / bare_ms)
     real_time = interval * 1000 / np.median(tick_ms)
@@ -136,16 +137,21 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             limit=REAL_TIME_LIMIT, below=False,
             note="median process CPU time per tick: what other processes' load does not change"),
     ]
+    loop_names = ("vision pipeline per tick", "real-time factor, vision tick + vision pipeline",
+                  "real-time factor, vision tick + vision pipeline, CPU time")
     if vision is None:
-        rows += [Row("vision pipeline per tick", None, "ms", note=vision_missing),
-                 Row("real-time factor, vision tick + vision pipeline", None, "x",
-                     note=vision_missing)]
+        rows += [Row(name, None, unit, note=vision_missing)
+                 for name, unit in zip(loop_names, ("ms", "x", "x"))]
     else:
         loop_ms = np.median(tick_ms + np.array(vision_ms))
-        rows += [_timing_row("vision pipeline per tick", vision_ms,
-                             note="locate spheres, joint angles, locate target"),
-                 Row("real-time factor, vision tick + vision pipeline",
-                     float(interval * 1000 / loop_ms), "x")]
+        loop_cpu_ms = max(np.median(np.array(tick_cpu_ms) + np.array(vision_cpu_ms)), 1e-3)
+        pipeline = ("vision.observe: spheres, joint angles, target, box"
+                    if hasattr(vision, "observe") else "locate spheres, joint angles, target")
+        rows += [_timing_row(loop_names[0], vision_ms, note=pipeline),
+                 Row(loop_names[1], float(interval * 1000 / loop_ms), "x",
+                     note="median wall-clock"),
+                 Row(loop_names[2], float(interval * 1000 / loop_cpu_ms), "x",
+                     note="median process CPU time")]
     return Section("tick", f"Speed: one vision tick ({ticks} ticks, {size})", rows)
 
 
