@@ -45,6 +45,9 @@ from ivrkit._checks import check_array, check_choice
 
 METHODS = ("least_squares", "closed_form")
 
+#: Below this |cos q3| the closed form's q2 is unreliable and the least squares tries more starts.
+SINGULAR_COS = 0.3
+
 _LIMITS = world.JOINT_LIMITS[1:]
 _L1, _L2, _L3 = world.LINK_LENGTHS
 
@@ -226,9 +229,12 @@ def _joint_angles(spheres, previous, method):
         q[2] = fallback[2]
     if method == "closed_form":
         return q
-    # Start from whichever of the closed form and the previous estimate fits better: near the
-    # singularity the closed form's q2 may be far off, the previous tick's close.
+    # Keep the best of several starts: the closed form, the previous estimate, and near the
+    # singularity (link 2 within ~17 degrees of the x axis), where the closed form's q2 may be
+    # anything, a spread of q2 values too.
     starts = [q] if previous is None else [q, np.clip(fallback, _LIMITS[:, 0], _LIMITS[:, 1])]
+    if abs(np.cos(q[1])) < SINGULAR_COS:
+        starts += [np.array([q2, q[1], q[2]]) for q2 in (-1.0, 0.0, 1.0)]
     fits = [_refine(start, green, red) for start in starts]
     return min(fits, key=lambda fit: _misfit(fit, green, red))
 

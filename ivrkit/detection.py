@@ -241,8 +241,11 @@ def _sphere_circle(blob, radius, tolerance=0.75):
     """:func:`sphere_centre`, also returning the disc's radius (fitted, or from the area)."""
     whole = blob.centroid, float(np.sqrt(len(blob.pixels) / np.pi)), False
     edges, free = blob.edges, blob.free
-    if free.all() or (radius is None and free.sum() < 8):
+    if free.all():
         return whole
+    if radius is None and free.sum() < 8:
+        # Too little silhouette to fit: the centroid, flagged as possibly hidden.
+        return blob.centroid, whole[1], True
     if radius is None:
         fit = _KasaFit(edges)
         centre, rho = fit(free)

@@ -38,7 +38,7 @@ from ivrkit import world
 from ivrkit._checks import check_array, check_image, check_number
 from ivrkit.camera import Camera
 from ivrkit.colours import _BACKGROUND, _DARK, _classify
-from ivrkit.detection import _find_spheres, _sphere_centre, blob
+from ivrkit.detection import _find_spheres, _sphere_circle, blob
 
 #: For each sphere, the sphere it hangs from and the link length between their centres, m.
 #: Used to place a sphere that only one camera sees.
@@ -50,6 +50,10 @@ PARENTS = {"yellow": ("blue", world.LINK_LENGTHS[0]),
 #: A partly hidden disc showing fewer pixels than this fraction of its full area is fitted with
 #: the radius that its first 3-D estimate predicts (its silhouette alone is too short an arc).
 MOSTLY_HIDDEN = 0.35
+
+#: A disc showing less than this fraction of itself is a sliver, too little to triangulate
+#: with: the sphere is placed from the other camera and the link length instead.
+BARELY_SEEN = 0.12
 
 
 def intersect_rays(origin1, direction1, origin2, direction2):
@@ -297,45 +301,51 @@ def locate_spheres(images, cameras):
 def _locate_spheres(frames, cameras):
     """Sphere positions and, per camera, their pixel centres for classified frames."""
     blobs = [{colour: blob(frame, colour) for colour in world.SPHERE_COLOURS} for frame in frames]
-    centres = [{colour: None if b is None else _sphere_centre(b, None)
+    circles = [{colour: None if b is None else _sphere_circle(b, None)
                 for colour, b in camera_blobs.items()} for camera_blobs in blobs]
-    located = {colour: _triangulate_pair(centres, colour, cameras)
-               for colour in world.SPHERE_COLOURS}
-    # A disc that is mostly hidden is fitted again with the radius its 3-D estimate predicts.
-    for colour, point in located.items():
-        if point is None:
-            continue
-        for k, camera in enumerate(cameras):
-            b, found = blobs[k][colour], centres[k][colour]
-            if found is None or not found[1]:
-                continue
-            rho = _disc_radius(camera, point, world.SPHERE_RADII[colour])
-            if len(b.pixels) < MOSTLY_HIDDEN * np.pi * rho ** 2:
-                centres[k][colour] = (_sphere_centre(b, rho)[0], True)
-        located[colour] = _triangulate_pair(centres, colour, cameras)
     uv = [{colour: None if c is None else c[0] for colour, c in camera.items()}
-          for camera in centres]
-    # One-camera spheres, from the base out so that a parent is placed before its child.
+          for camera in circles]
+    located = {}
+    # From the base out, so that a sphere's parent is placed before it.
     for colour in world.SPHERE_COLOURS:
-        if located[colour] is not None:
-            continue
-        seen = [k for k in (0, 1) if uv[k][colour] is not None]
         parent, length = PARENTS[colour]
-        if len(seen) != 1 or located[parent] is None:
+        anchor = located.get(parent)
+        seen = [k for k in (0, 1) if uv[k][colour] is not None]
+        if len(seen) == 1 and anchor is not None:
+            k = seen[0]
+            located[colour] = _on_ray_at_distance(
+                cameras[k], uv[k][colour], anchor, length,
+                lambda p: _hidden_fraction(frames[1 - k], cameras[1 - k], p, colour))
             continue
-        k = seen[0]
-        located[colour] = _on_ray_at_distance(cameras[k], uv[k][colour], located[parent],
-                                              length, frames[1 - k], cameras[1 - k],
-                                              world.SPHERE_RADII[colour])
+        if len(seen) < 2:
+            located[colour] = None
+            continue
+        point = _triangulate_pair(uv, colour, cameras)
+        radius = [_disc_radius(camera, point, world.SPHERE_RADII[colour]) for camera in cameras]
+        shown = [len(blobs[k][colour].pixels) / (np.pi * radius[k] ** 2) for k in (0, 1)]
+        worst = int(np.argmin(shown))
+        if shown[worst] < BARELY_SEEN and shown[1 - worst] > 0.5 and anchor is not None:
+            # A sliver: place the sphere from the other camera and the link length, on the
+            # side where the sliver is.
+            sliver = blobs[worst][colour].centroid
+            point = _on_ray_at_distance(
+                cameras[1 - worst], uv[1 - worst][colour], anchor, length,
+                lambda p: -np.linalg.norm(cameras[worst].project(p) - sliver))
+        else:
+            # A disc that may be partly hidden and shows little silhouette is fitted again
+            # with the radius that the first 3-D estimate predicts.
+            for k in (0, 1):
+                b, (_, _, hidden) = blobs[k][colour], circles[k][colour]
+                if hidden and (shown[k] < MOSTLY_HIDDEN or b.free.sum() < 8):
+                    uv[k][colour] = _sphere_circle(b, radius[k])[0]
+            point = _triangulate_pair(uv, colour, cameras)
+        located[colour] = point
     return located, uv
 
 
-def _triangulate_pair(centres, colour, cameras):
-    found1, found2 = centres[0][colour], centres[1][colour]
-    if found1 is None or found2 is None:
-        return None
-    o1, d1 = _ray(cameras[0], found1[0])
-    o2, d2 = _ray(cameras[1], found2[0])
+def _triangulate_pair(uv, colour, cameras):
+    o1, d1 = _ray(cameras[0], uv[0][colour])
+    o2, d2 = _ray(cameras[1], uv[1][colour])
     return _intersect_rays(o1, d1, o2, d2)[0][0]
 
 
@@ -352,9 +362,9 @@ def _disc_radius(camera, point, radius):
     return camera.focal_length * np.tan(np.arcsin(min(radius / distance, 0.99)))
 
 
-def _on_ray_at_distance(camera, uv, anchor, length, other_frame, other_camera, radius):
-    """The point on ``camera``'s ray through ``uv`` at ``length`` from ``anchor`` that is hidden
-    best in the other camera's image."""
+def _on_ray_at_distance(camera, uv, anchor, length, score):
+    """The point on ``camera``'s ray through ``uv`` at ``length`` from ``anchor``; of the two
+    such points, the one ``score`` likes better. A ray that misses gives its closest point."""
     origin, direction = camera.ray(uv)
     offset = origin - anchor
     # |offset + s d|^2 = L^2  ->  s^2 + 2 (d.offset) s + |offset|^2 - L^2 = 0
@@ -366,12 +376,13 @@ def _on_ray_at_distance(camera, uv, anchor, length, other_frame, other_camera, r
     candidates = [origin + s * direction for s in roots if s > 0]
     if not candidates:
         return origin - half_b * direction
-    scores = [_hidden_fraction(other_frame, other_camera, p, radius) for p in candidates]
-    return candidates[int(np.argmax(scores))]
+    return max(candidates, key=score)
 
 
-def _hidden_fraction(frame, camera, point, radius):
-    """Fraction of the disc where ``point``'s sphere would appear that shows something else."""
+def _hidden_fraction(frame, camera, point, colour):
+    """Fraction of the disc where ``colour``'s sphere at ``point`` would appear that shows
+    something else."""
+    radius = world.SPHERE_RADII[colour]
     uv = camera.project(point)
     depth = camera.to_camera(point)[2]
     if not np.all(np.isfinite(uv)) or depth <= radius:
