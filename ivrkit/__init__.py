@@ -31,8 +31,11 @@ __all__ = ["Camera", "Sim", "SimConfig", "Truth"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "world", "trajectories", "camera", "sim", "recorder", "vision", "kinematics", "control",
-    "plots", "widgets", "coursework", "grading", "bench", "templates", "refresh",
+    "world", "trajectories", "camera", "sim", "recorder",
+    "detection", "reconstruction", "angles", "target", "vision",
+    "kinematics", "workspace", "estimates", "nullspace", "control",
+    "plots", "plots_vision", "plots_control", "widgets",
+    "coursework", "grading", "feedback", "bench", "templates", "refresh",
 }
 
 
