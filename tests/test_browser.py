@@ -8,6 +8,8 @@ and every code cell shows an execution count. Then it checks what is on the page
 - no error output: no traceback, no exception name in any rendered text, no widget that failed
   to render (stderr without a traceback, such as a progress bar, is fine);
 - every figure is an image that loaded, with a nonzero natural size;
+- the page threw no uncaught JavaScript error and asked for nothing beyond the local server
+  (a classroom may be offline; this machine is);
 - in notebook 01, the joint-slider viewer is live: moving the ``q2`` slider with the keyboard
   changes the bytes of the camera images the kernel sends back.
 
@@ -45,7 +47,7 @@ TIMINGS = {}
 def browser_ready():
     """Skip (or, on CI, fail) where no browser can be driven."""
     problem = bs.browser_problem()
-    if problem and os.environ.get("CI"):
+    if problem and os.environ.get("CI", "").lower() not in ("", "0", "false", "no"):
         pytest.fail(f"the browser test must run on CI, but {problem}")
     if problem:
         pytest.skip(problem)
