@@ -248,6 +248,42 @@ def error_table_html(errors, *, caption=None, colours=world.SPHERE_COLOURS):
             f"<tbody>{''.join(rows)}</tbody></table>")
 
 
+def plot_joint_estimates(recording, estimates, axes=None, *, joints=(2, 3, 4)):
+    """Figures 1–3: commanded, true and estimated angles of joints 2–4 over a recording.
+
+    Parameters
+    ----------
+    recording : ivrkit.recorder.Recording
+    estimates : dict str -> (n, 3) float, radians
+        Method name -> estimated q2, q3, q4 per tick (NaN: none). The first is labelled with
+        the original topic ``/observed/jointN``, the others with the method's name after it.
+    axes : sequence of matplotlib Axes, optional
+    joints : sequence of int
+        Which of joints 2, 3, 4 to plot.
+
+    Returns
+    -------
+    axes : list of matplotlib Axes
+    """
+    from ivrkit.plots import topic
+
+    if axes is None:
+        _, axes = plt.subplots(len(joints), 1, figsize=(9, 2.8 * len(joints)), sharex=True,
+                               squeeze=False)
+        axes = list(axes[:, 0])
+    for ax, joint in zip(axes, joints):
+        series = {topic("joint_command", joint): recording.command[:, joint - 1],
+                  topic("joint_state", joint): recording.joints[:, joint - 1]}
+        styles = {topic("joint_state", joint): {"ls": "--"}}
+        for i, (method, values) in enumerate(estimates.items()):
+            name = topic("joint_observed", joint) + ("" if i == 0 else f" ({method})")
+            series[name] = np.asarray(values)[:, joint - 2]
+            styles[name] = {"lw": 1.0, "ls": "-" if i == 0 else ":"}
+        rqt_plot(recording.t, series, ax, ylabel=f"q{joint} (rad)", styles=styles)
+        ax.label_outer()
+    return axes
+
+
 def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None):
     """rqt-style error series over time, with an optional ±bound band.
 
