@@ -194,3 +194,38 @@ def plot_xyz(t, series_by_axis, axes=None, *, unit="m"):
         rqt_plot(t, series, ax, ylabel=f"{axis} ({unit})")
         ax.label_outer()
     return list(axes)
+
+
+def as_gif(anim, *, fps=8):
+    """An animation as an inline GIF image: it plays offline, with no JavaScript or web fonts.
+
+    (``to_jshtml`` draws its buttons with icons fetched from the internet, which a closed
+    network or an offline laptop cannot load.)
+
+    Parameters
+    ----------
+    anim : matplotlib.animation.Animation
+    fps : float
+        Frames per second.
+
+    Returns
+    -------
+    IPython.display.Image
+        Displays as the animation in a notebook; its ``data`` holds the GIF bytes.
+
+    >>> from matplotlib import animation
+    >>> fig, ax = plt.subplots(figsize=(1, 1), dpi=20)
+    >>> anim = animation.FuncAnimation(fig, lambda i: ax.plot([0, i]), frames=3)
+    >>> as_gif(anim).data[:6]
+    b'GIF89a'
+    """
+    import tempfile
+    from pathlib import Path
+
+    from IPython.display import Image
+    from matplotlib.animation import PillowWriter
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "animation.gif"
+        anim.save(path, writer=PillowWriter(fps=fps))
+        return Image(data=path.read_bytes(), format="gif")

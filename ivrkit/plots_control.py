@@ -218,12 +218,12 @@ def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
         Number of frames, spread evenly over the run.
     size : (2,) float, inches
     dpi : float
-        Resolution of the frames (the HTML of ``to_jshtml`` grows with its square).
+        Resolution of the frames (the size of the GIF grows with its square).
 
     Returns
     -------
     matplotlib.animation.FuncAnimation
-        Show it with ``HTML(anim.to_jshtml())``.
+        Show it with :func:`ivrkit.plots.as_gif` (it plays offline).
 
     >>> anim = animate_run({"example": _example_run()}, frames=3)
     >>> "<script" in anim.to_jshtml()
