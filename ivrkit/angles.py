@@ -48,6 +48,9 @@ METHODS = ("least_squares", "closed_form")
 #: Below this |cos q3| the closed form's q2 is unreliable and the least squares tries more starts.
 SINGULAR_COS = 0.3
 
+#: A fit whose spheres are this close (sum of squares, m^2) needs no other start.
+WELL_FITTED = 1e-3
+
 _LIMITS = world.JOINT_LIMITS[1:]
 _L1, _L2, _L3 = world.LINK_LENGTHS
 
@@ -149,27 +152,44 @@ def _closed_form(blue, green, red):
     return np.where(np.isnan(q), q, np.clip(q, _LIMITS[:, 0], _LIMITS[:, 1]))
 
 
+def _drx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[0, 0, 0], [0, -s, -c], [0, c, -s]])
+
+
+def _dry(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[-s, 0, c], [0, 0, 0], [-c, 0, -s]])
+
+
+def _arm_jacobians(q):
+    """Green and red centres and their ``(3, 3)`` Jacobians in (q2, q3, q4)."""
+    rx2, ry3, rx4 = _rx(q[0]), _ry(q[1]), _rx(q[2])
+    d2, d3 = _drx(q[0]) @ ry3, rx2 @ _dry(q[1])
+    link2, link3 = (rx2 @ ry3)[:, 2], (rx2 @ ry3 @ rx4)[:, 2]
+    green = np.array([0.0, 0.0, _L1]) + _L2 * link2
+    red = green + _L3 * link3
+    jac_green = np.column_stack([_L2 * d2[:, 2], _L2 * d3[:, 2], np.zeros(3)])
+    jac_red = jac_green + _L3 * np.column_stack([(d2 @ rx4)[:, 2], (d3 @ rx4)[:, 2],
+                                                 (rx2 @ ry3 @ _drx(q[2]))[:, 2]])
+    return green, red, jac_green, jac_red
+
+
 def _refine(q, green, red, iterations=8):
     """Gauss–Newton on the green and red sphere positions, within the joint limits."""
     if green is None and red is None:
         return q
-
-    def residual(angles):
-        g, r = _arm_points(angles)
-        parts = [g - green] if green is not None else []
-        return np.concatenate(parts + ([r - red] if red is not None else []))
-
-    step_size = 1e-6
     for _ in range(iterations):
-        res = residual(q)
-        jac = np.column_stack([(residual(q + step_size * np.eye(3)[i]) - res) / step_size
-                               for i in range(3)])
+        g, r, jac_g, jac_r = _arm_jacobians(q)
+        parts = [(g - green, jac_g)] if green is not None else []
+        parts += [(r - red, jac_r)] if red is not None else []
+        residual = np.concatenate([p[0] for p in parts])
+        jac = np.vstack([p[1] for p in parts])
         # A little damping keeps the step finite where a joint does not move the spheres
         # (q4 with red missing, q2 at the q3 = +-pi/2 singularity with link 3 straight).
-        normal = jac.T @ jac + 1e-6 * np.eye(3)
-        step = np.linalg.solve(normal, -jac.T @ res)
+        step = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(3), -jac.T @ residual)
         q = np.clip(q + step, _LIMITS[:, 0], _LIMITS[:, 1])
-        if step @ step < 1e-14:
+        if step @ step < 1e-12:
             break
     return q
 
@@ -229,13 +249,19 @@ def _joint_angles(spheres, previous, method):
         q[2] = fallback[2]
     if method == "closed_form":
         return q
-    # Keep the best of several starts: the closed form, the previous estimate, and near the
-    # singularity (link 2 within ~17 degrees of the x axis), where the closed form's q2 may be
-    # anything, a spread of q2 values too.
-    starts = [q] if previous is None else [q, np.clip(fallback, _LIMITS[:, 0], _LIMITS[:, 1])]
-    if abs(np.cos(q[1])) < SINGULAR_COS:
-        starts += [np.array([q2, q[1], q[2]]) for q2 in (-1.0, 0.0, 1.0)]
-    fits = [_refine(start, green, red) for start in starts]
+    # Refine the closed form. Near the singularity (link 2 within ~17 degrees of the x axis),
+    # where the closed form's q2 may be anything, or if that fit leaves the spheres off, keep
+    # the best of more starts: the previous estimate, and a spread of q2 values if there is
+    # no previous estimate or it fits no better.
+    singular = abs(np.cos(q[1])) < SINGULAR_COS
+    fits = [_refine(q, green, red)]
+    if not singular and _misfit(fits[0], green, red) < WELL_FITTED:
+        return fits[0]
+    if previous is not None:
+        fits.append(_refine(np.clip(fallback, _LIMITS[:, 0], _LIMITS[:, 1]), green, red))
+    if min(_misfit(fit, green, red) for fit in fits) >= WELL_FITTED or (
+            singular and previous is None):
+        fits += [_refine(np.array([q2, q[1], q[2]]), green, red) for q2 in (-1.0, 0.0, 1.0)]
     return min(fits, key=lambda fit: _misfit(fit, green, red))
 
 

@@ -54,14 +54,13 @@ SCALES = {"sphere": (0.85, 1.15), "box": (0.75, 1.0)}
 #: and this fraction of its orange found orange.
 MIN_KNOWN = 0.4
 
-#: Matching runs on masks shrunk by this factor (it only has to find and tell apart; the circle
-#: fit that follows gives the sub-pixel centre).
-STEP = 1
-
 #: How near (pixels) the other template's score counts when deciding which template wins.
 NEARBY = 6
 
-_NEARBY = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * (NEARBY // STEP) + 1,) * 2)
+_NEARBY = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * NEARBY + 1,) * 2)
+
+#: Template centres are tried over the orange's bounding box grown by this many pixels.
+_CENTRE_MARGIN = 2
 
 
 @functools.lru_cache(maxsize=1)
@@ -92,9 +91,9 @@ def _scaled(mask, factor):
 
 
 @functools.lru_cache(maxsize=1)
-def _coarse_templates():
-    """Each template mask at each of its :data:`SCALES`, shrunk by :data:`STEP`."""
-    return {name: [_scaled(mask, scale / STEP) for scale in SCALES[name]]
+def _scaled_templates():
+    """Each template mask at each of its :data:`SCALES`."""
+    return {name: [_scaled(mask, scale) for scale in SCALES[name]]
             for name, mask in template_masks().items()}
 
 
@@ -113,9 +112,8 @@ class TemplateMatch:
         ``(u0, v0)``: the image pixel at the top-left of the region the arrays below cover.
     mask : (h, w) bool
         The orange pixels of the region, full resolution.
-    sphere_response, box_response : (h // STEP, w // STEP) float32
-        Each template's score (best over its :data:`SCALES`, -1 to 1), cell ``(j, i)`` centred on
-        image pixel ``(u0 + STEP i + (STEP - 1) / 2, v0 + STEP j + (STEP - 1) / 2)``.
+    sphere_response, box_response : (h, w) float
+        Each template's score (best over its :data:`SCALES`, -1 to 1) centred on each pixel.
     sphere, box : (2,) float or None, pixels
         Template peaks: where that template wins over the other and scores best, or None.
     sphere_score, box_score : float
@@ -173,59 +171,51 @@ def _match(frame):
     points = frame.pixels["orange"]
     if len(points) < 4:
         return None
-    templates = _coarse_templates()
-    # Coarse cells of margin around the orange: half the largest template, plus one.
-    margin = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2 + 1
+    templates = _scaled_templates()
+    half = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2
     height, width = frame.shape
-    u0 = max(points[:, 0].min() - STEP * margin[1], 0)
-    v0 = max(points[:, 1].min() - STEP * margin[0], 0)
-    u1 = u0 + (min(points[:, 0].max() + STEP * margin[1] + 1, width) - u0) // STEP * STEP
-    v1 = v0 + (min(points[:, 1].max() + STEP * margin[0] + 1, height) - v0) // STEP * STEP
-    orange = np.zeros((v1 - v0, u1 - u0), np.uint8)
-    inside = (points[:, 0] < u1) & (points[:, 1] < v1)
-    orange[points[inside, 1] - v0, points[inside, 0] - u0] = 1
+    # Template centres: over the orange's bounding box. Pixels: that, plus half a template.
+    u0 = max(points[:, 0].min() - _CENTRE_MARGIN, 0)
+    v0 = max(points[:, 1].min() - _CENTRE_MARGIN, 0)
+    u1 = min(points[:, 0].max() + _CENTRE_MARGIN + 1, width)
+    v1 = min(points[:, 1].max() + _CENTRE_MARGIN + 1, height)
+    hv, hu = int(half[0]), int(half[1])
+    orange = np.zeros((v1 - v0 + 2 * hv, u1 - u0 + 2 * hu), np.float32)
+    orange[points[:, 1] - v0 + hv, points[:, 0] - u0 + hu] = 1.0
     # Known pixels: orange or background. Where another part is in front the orange may go on
     # behind it, so those pixels take no part in the score.
-    known = (frame.labels_in(u0, v0, u1, v1) == _BACKGROUND) | (orange > 0)
-    size = ((u1 - u0) // STEP, (v1 - v0) // STEP)
-    orange_c = (cv2.resize(orange.astype(np.float32), size, interpolation=cv2.INTER_AREA)
-                > 0.5).astype(np.float32)
-    known_c = np.maximum((cv2.resize(known.astype(np.float32), size,
-                                     interpolation=cv2.INTER_AREA) > 0.5), orange_c)
-    responses, scales = _responses(orange_c, known_c.astype(np.float32), templates)
+    known = frame.labels_in(u0 - hu, v0 - hv, u1 + hu, v1 + hv) == _BACKGROUND
+    known = np.maximum(known.astype(np.float32), orange)
+    responses, scales = _responses(orange, known, templates, (hv, hu))
     sphere_map, box_map = responses["sphere"], responses["box"]
-    centre = (u0 + (STEP - 1) / 2, v0 + (STEP - 1) / 2)
     # A template wins at a place if it beats the other template there and anywhere within
     # NEARBY: just off the box's centre the sphere template can beat the box template, but it
     # cannot beat the box template's peak a few pixels away.
     sphere_wins = sphere_map > cv2.dilate(box_map, _NEARBY)
     box_wins = box_map > cv2.dilate(sphere_map, _NEARBY)
     sphere, sphere_score, sphere_scale = _peak(np.where(sphere_wins, sphere_map, -1.0),
-                                               scales["sphere"], centre)
+                                               scales["sphere"], (u0, v0))
     if sphere is not None:
         # The box cannot sit where the sphere is.
-        vv, uu = np.mgrid[0:box_map.shape[0], 0:box_map.shape[1]]
-        uu, vv = centre[0] + STEP * uu, centre[1] + STEP * vv
         reach = _sphere_radius() * sphere_scale
-        box_wins &= (uu - sphere[0]) ** 2 + (vv - sphere[1]) ** 2 > reach ** 2
-    box, box_score, box_scale = _peak(np.where(box_wins, box_map, -1.0), scales["box"], centre)
-    return TemplateMatch(offset=(u0, v0), mask=orange > 0, sphere_response=sphere_map,
-                         box_response=box_map, sphere=sphere, box=box, sphere_score=sphere_score,
-                         box_score=box_score, sphere_scale=sphere_scale, box_scale=box_scale)
+        cv2.circle(box_wins.view(np.uint8), (int(sphere[0] - u0), int(sphere[1] - v0)),
+                   int(np.ceil(reach)), 0, -1)
+    box, box_score, box_scale = _peak(np.where(box_wins, box_map, -1.0), scales["box"], (u0, v0))
+    return TemplateMatch(offset=(u0, v0), mask=orange[hv:-hv or None, hu:-hu or None] > 0,
+                         sphere_response=sphere_map, box_response=box_map, sphere=sphere, box=box,
+                         sphere_score=sphere_score, box_score=box_score,
+                         sphere_scale=sphere_scale, box_scale=box_scale)
 
 
-def _responses(orange, known, templates):
-    """Best score over the scales, and the scale giving it, of each template at every pixel."""
-    pad = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2
-    borders = (int(pad[0]), int(pad[0]), int(pad[1]), int(pad[1]))
-    orange = cv2.copyMakeBorder(orange, *borders, cv2.BORDER_CONSTANT, value=0)
-    known = cv2.copyMakeBorder(known, *borders, cv2.BORDER_CONSTANT, value=1)
+def _responses(orange, known, templates, half):
+    """Best score over the scales, and the scale giving it, of each template centred on every
+    pixel of the inner region (``half`` = (rows, columns) of margin around it)."""
     # Usually nothing is in front of the orange; then every window is fully known.
     sums = cv2.integral(orange), None if known.all() else cv2.integral(known)
     responses, scales = {}, {}
     for name, scaled in templates.items():
         for scale, template in zip(SCALES[name], scaled):
-            score = _masked_correlation(orange, known, sums, template, pad)
+            score = _masked_correlation(orange, known, sums, template, half)
             if name not in responses:
                 responses[name], scales[name] = score, np.full(score.shape, scale)
             else:
@@ -235,9 +225,9 @@ def _responses(orange, known, templates):
     return responses, scales
 
 
-def _masked_correlation(orange, known, sums, template, pad):
+def _masked_correlation(orange, known, sums, template, half):
     """Correlation coefficient of ``template`` with the 0/1 ``orange`` mask, counting only the
-    ``known`` pixels, for the template centred on every pixel of the unpadded region.
+    ``known`` pixels, for the template centred on every pixel of the inner region.
 
     With :math:`W` the known pixels of a window, :math:`n = \\sum W`, :math:`a = \\sum W T`,
     :math:`b = \\sum W M = \\sum M` and :math:`c = \\sum M T` (all 0/1, so squares are
@@ -246,7 +236,7 @@ def _masked_correlation(orange, known, sums, template, pad):
     .. math:: r = \\frac{n c - a b}{\\sqrt{(n a - a^2)(n b - b^2)}}
     """
     th, tw = template.shape
-    dv, du = int(pad[0]) - th // 2, int(pad[1]) - tw // 2
+    dv, du = half[0] - th // 2, half[1] - tw // 2
     rows, columns = slice(dv, orange.shape[0] - dv), slice(du, orange.shape[1] - du)
     c = cv2.matchTemplate(orange[rows, columns], template, cv2.TM_CCORR)
     h, w = c.shape
@@ -272,10 +262,9 @@ def _window_sums(integral, dv, du, th, tw, h, w):
             + integral[dv:dv + h, du:du + w]).astype(np.float32)
 
 
-def _peak(response, scales, centre):
-    """Best cell of a coarse response map as an image pixel, its score and scale."""
+def _peak(response, scales, offset):
+    """Best place of a response map as an image pixel, its score and scale."""
     _, score, _, (i, j) = cv2.minMaxLoc(response)
     if score < MIN_SCORE:
         return None, float("nan"), float("nan")
-    uv = np.array([centre[0] + STEP * i, centre[1] + STEP * j])
-    return uv, float(score), float(scales[j, i])
+    return np.array([offset[0] + i, offset[1] + j], float), float(score), float(scales[j, i])

@@ -181,19 +181,19 @@ def show_template_match(image, match, *, found=None, axes=None):
     axes : list of four matplotlib Axes
     """
     if axes is None:
-        _, axes = plt.subplots(1, 4, figsize=(14, 3.6))
+        _, axes = plt.subplots(1, 4, figsize=(15, 3.6), layout="constrained")
     u0, v0 = match.offset
     height, width = match.mask.shape
     extent = (u0 - 0.5, u0 + width - 0.5, v0 + height - 0.5, v0 - 0.5)
     axes[0].imshow(image[v0:v0 + height, u0:u0 + width], extent=extent)
     axes[0].set_title("image", fontsize=10)
-    axes[1].imshow(match.mask, cmap="Oranges", extent=extent)
+    axes[1].imshow(match.mask, cmap="Oranges", vmin=0, vmax=1.3, extent=extent)
     axes[1].set_title("orange mask (hue 9-24)", fontsize=10)
     for ax, response, name in ((axes[2], match.sphere_response, "sphere"),
                                (axes[3], match.box_response, "box")):
         shown = ax.imshow(response, cmap="viridis", vmin=-0.2, vmax=1.0, extent=extent)
         ax.set_title(f"{name} template score", fontsize=10)
-        plt.colorbar(shown, ax=ax, fraction=0.046, pad=0.04)
+        plt.colorbar(shown, ax=ax, shrink=0.85)
     for ax in axes:
         for name, uv in (("sphere", match.sphere), ("box", match.box)):
             if uv is not None:
@@ -207,6 +207,36 @@ def show_template_match(image, match, *, found=None, axes=None):
                 axes[0].plot(*uv, "o", ms=14, mfc="none", mew=1.5, color=PART_COLOURS[part],
                              label=f"{part}")
         axes[0].legend(loc="lower left", fontsize=7)
+    return list(axes)
+
+
+def show_templates(templates, *, axes=None):
+    """The template images, side by side at the same pixel scale.
+
+    Parameters
+    ----------
+    templates : dict str -> (h, w, 3) uint8 RGB
+        For example :func:`ivrkit.templates.load_templates`.
+    axes : sequence of matplotlib Axes, optional
+
+    Returns
+    -------
+    axes : list of matplotlib Axes
+
+    >>> axes = show_templates({"sphere": np.full((5, 5, 3), 255, np.uint8)})
+    >>> axes[0].get_title()
+    'sphere (5 x 5 px)'
+    """
+    if axes is None:
+        widths = [image.shape[1] for image in templates.values()]
+        _, axes = plt.subplots(1, len(templates), figsize=(1.2 + 0.12 * sum(widths), 2.6),
+                               gridspec_kw={"width_ratios": widths}, squeeze=False)
+        axes = list(axes[0])
+    for ax, (name, image) in zip(axes, templates.items()):
+        ax.imshow(image, interpolation="nearest")
+        ax.set_title(f"{name} ({image.shape[1]} x {image.shape[0]} px)", fontsize=10)
+        ax.set_xticks([])
+        ax.set_yticks([])
     return list(axes)
 
 
