@@ -137,6 +137,15 @@ def show_silhouette_fit(image, blob, centre, *, truth=None, ax=None, margin=6):
     Returns
     -------
     ax : matplotlib Axes
+
+    >>> import cv2
+    >>> from ivrkit import vision
+    >>> image = np.full((40, 40, 3), 255, np.uint8)
+    >>> _ = cv2.circle(image, (20, 20), 8, (0, 0, 255), -1)
+    >>> found = vision.blob(vision.classify(image), "blue")
+    >>> ax = show_silhouette_fit(image, found, found.centroid, truth=(20, 20))
+    >>> ax.get_xlabel()
+    'u (px)'
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(4.5, 4.5))
@@ -179,6 +188,14 @@ def show_template_match(image, match, *, found=None, axes=None):
     Returns
     -------
     axes : list of four matplotlib Axes
+
+    >>> import cv2
+    >>> from ivrkit import vision
+    >>> image = np.full((80, 80, 3), 255, np.uint8)
+    >>> _ = cv2.circle(image, (50, 40), 11, (255, 153, 25), -1)
+    >>> axes = show_template_match(image, vision.match_templates(image))
+    >>> axes[2].get_title()
+    'sphere template score'
     """
     if axes is None:
         _, axes = plt.subplots(1, 4, figsize=(15, 3.6), layout="constrained")
@@ -270,8 +287,9 @@ def error_table_html(errors, *, caption=None, colours=world.SPHERE_COLOURS):
             located = values[~np.isnan(values)]
             stats = (np.median(located), np.percentile(located, 95), located.max()) if len(
                 located) else (np.nan,) * 3
-            cells = [_html.escape(method), _html.escape(colour)] + [
-                "—" if np.isnan(s) else f"{s:.3f}" for s in stats] + [str(len(values) - len(located))]
+            numbers = ["—" if np.isnan(s) else f"{s:.3f}" for s in stats]
+            cells = ([_html.escape(method), _html.escape(colour)] + numbers
+                     + [str(len(values) - len(located))])
             rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
     caption = f"<caption>{_html.escape(caption)}</caption>" if caption else ""
     return (f'<table style="font-family: monospace">{caption}<thead><tr>{head}</tr></thead>'
@@ -294,6 +312,13 @@ def plot_joint_estimates(recording, estimates, axes=None, *, joints=(2, 3, 4)):
     Returns
     -------
     axes : list of matplotlib Axes
+
+    >>> from types import SimpleNamespace
+    >>> t = np.linspace(0.1, 3, 30)
+    >>> recording = SimpleNamespace(t=t, command=np.zeros((30, 4)), joints=np.zeros((30, 4)))
+    >>> axes = plot_joint_estimates(recording, {"least squares": np.zeros((30, 3))})
+    >>> [line.get_label() for line in axes[0].lines][-1]
+    '/observed/joint2'
     """
     from ivrkit.plots import topic
 
@@ -361,6 +386,10 @@ def plot_error_against(x, errors, ax=None, *, xlabel, ylabel="error (m)", title=
     Returns
     -------
     ax : matplotlib Axes
+
+    >>> ax = plot_error_against([1.0, 2.0], {"red": [0.1, 0.3]}, xlabel="distance (m)")
+    >>> ax.get_xlabel()
+    'distance (m)'
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4))

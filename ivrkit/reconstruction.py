@@ -37,7 +37,7 @@ import numpy as np
 from ivrkit import world
 from ivrkit._checks import check_array, check_image, check_number
 from ivrkit.camera import Camera
-from ivrkit.colours import _BACKGROUND, _DARK, _classify
+from ivrkit.colours import _BACKGROUND, _classify
 from ivrkit.detection import _find_spheres, _sphere_circle, blob
 
 #: For each sphere, the sphere it hangs from and the link length between their centres, m.
@@ -50,6 +50,18 @@ PARENTS = {"yellow": ("blue", world.LINK_LENGTHS[0]),
 #: A partly hidden disc showing fewer pixels than this fraction of its full area is fitted with
 #: the radius that its first 3-D estimate predicts (its silhouette alone is too short an arc).
 MOSTLY_HIDDEN = 0.35
+
+#: A sphere seen by one camera only is placed within this of one link length from its parent
+#: (m), searching its ray in steps of RAY_STEP (m).
+LINK_TOLERANCE = 0.05
+RAY_STEP = 0.01
+
+#: How well the parent's position fixes the link length of such a sphere, m.
+LINK_PRECISION = 0.01
+
+#: A sphere counts as hidden where this fraction of its disc would be covered (a few of its
+#: pixels may peek out, too few to be found, and the disc's rim is uncertain by a pixel).
+HIDDEN = 0.9
 
 #: A disc showing less than this fraction of itself is a sliver, too little to triangulate
 #: with: the sphere is placed from the other camera and the link length instead.
@@ -192,7 +204,9 @@ def naive_reconstruction(uv1, uv2, *, origin1, origin2, metres_per_pixel):
 def naive_scale(uv_yellow, uv_blue):
     """Metres per pixel from the yellow and blue spheres' pixels, 2.5 m apart in the world.
 
-    .. math:: s = \\frac{2.5\\ \\mathrm{m}}{\\lVert uv_{\\mathrm{blue}} - uv_{\\mathrm{yellow}}\\rVert}
+    .. math::
+
+        s = \\frac{2.5\\ \\mathrm{m}}{\\lVert uv_{\\mathrm{blue}} - uv_{\\mathrm{yellow}}\\rVert}
 
     Parameters
     ----------
@@ -257,15 +271,20 @@ def locate_spheres(images, cameras):
     """Locate the four joint spheres in the world from the two camera images.
 
     Each image's sphere centres come from :func:`ivrkit.detection.find_spheres` (partly hidden
-    discs are fitted by their silhouette). Then, per sphere:
+    discs are fitted by their silhouette). Then, from the base out, per sphere:
 
-    - seen by both cameras: :func:`triangulate` the two pixels;
+    - seen by both cameras: :func:`triangulate` the two pixels. A disc that shows less than
+      :data:`MOSTLY_HIDDEN` of itself, or too little silhouette, is fitted again with the
+      radius its first 3-D estimate predicts, and triangulated again; one that shows only a
+      sliver (less than :data:`BARELY_SEEN`) is treated as seen by the other camera only,
+      on the side where the sliver is;
     - seen by one camera only: the sphere lies on that camera's ray *and* one link length
       from the sphere it hangs from (:data:`PARENTS`: green 3.5 m from blue, red 3 m from
       green, yellow and blue 2.5 m apart), if that one is located. The ray meets that sphere of
-      radius L in up to two points; the other camera did not see the sphere, so it must be
-      hidden there behind something: the candidate whose disc in the other image is most covered
-      by other parts wins. A ray that misses gives its closest point;
+      radius L in up to two places; the other camera did not see the sphere, so it must be
+      hidden there behind something: of the places along the ray where it would be, the one
+      nearest the link length is taken (see :func:`_hidden_on_ray`). Where the ray only grazes
+      that sphere (link 3 across the view) the depth is uncertain by up to ~0.1 m;
     - seen by neither, or no located parent: None.
 
     Parameters
@@ -313,9 +332,8 @@ def _locate_spheres(frames, cameras):
         seen = [k for k in (0, 1) if uv[k][colour] is not None]
         if len(seen) == 1 and anchor is not None:
             k = seen[0]
-            located[colour] = _on_ray_at_distance(
-                cameras[k], uv[k][colour], anchor, length,
-                lambda p: _hidden_fraction(frames[1 - k], cameras[1 - k], p, colour))
+            located[colour] = _hidden_on_ray(cameras[k], uv[k][colour], anchor, length,
+                                             frames[1 - k], cameras[1 - k], colour)
             continue
         if len(seen) < 2:
             located[colour] = None
@@ -379,6 +397,42 @@ def _on_ray_at_distance(camera, uv, anchor, length, score):
     return max(candidates, key=score)
 
 
+def _hidden_on_ray(camera, uv, anchor, length, other_frame, other_camera, colour):
+    """Place a sphere that only ``camera`` sees: on its ray, one link length (within
+    :data:`LINK_TOLERANCE`) from ``anchor``, and hidden from the other camera.
+
+    The ray is sampled every :data:`RAY_STEP` metres where the link length allows; of the
+    stretches where the other camera would see the sphere covered (:data:`HIDDEN`), the
+    one nearest the exact link length wins, and the middle of its samples within
+    :data:`LINK_PRECISION` of the best is the estimate. Where the ray crosses the sphere of
+    radius ``length`` that is the crossing; where it grazes it (link 3 across the camera's view),
+    the link length hardly fixes the depth and the stretch that hides the sphere does.
+    """
+    origin, direction = camera.ray(uv)
+    offset = origin - anchor
+    half_b, c = direction @ offset, offset @ offset
+    outer = half_b ** 2 - (c - (length + LINK_TOLERANCE) ** 2)
+    if outer <= 0:
+        return origin - half_b * direction
+    s = np.arange(-half_b - np.sqrt(outer), -half_b + np.sqrt(outer), RAY_STEP)
+    points = origin + s[:, None] * direction
+    misfit = np.abs(np.linalg.norm(points - anchor, axis=1) - length)
+    keep = (misfit <= LINK_TOLERANCE) & (s > 0)
+    if not keep.any():
+        return origin - half_b * direction
+    s, points, misfit = s[keep], points[keep], misfit[keep]
+    hidden = np.array([_hidden_fraction(other_frame, other_camera, p, colour) for p in points])
+    best = hidden >= min(HIDDEN, hidden.max() - 0.02)
+    # Contiguous stretches of the best samples (a gap in s splits them).
+    breaks = np.nonzero(np.diff(np.nonzero(best)[0]) > 1)[0] + 1
+    stretches = np.split(np.nonzero(best)[0], breaks)
+    chosen = min(stretches, key=lambda run: misfit[run].min())
+    # Within it, the samples as near the link length as the parent's own error allows; their
+    # middle (just the best one, unless the ray grazes).
+    chosen = chosen[misfit[chosen] <= misfit[chosen].min() + LINK_PRECISION]
+    return points[chosen[len(chosen) // 2]]
+
+
 def _hidden_fraction(frame, camera, point, colour):
     """Fraction of the disc where ``colour``'s sphere at ``point`` would appear that shows
     something else."""
@@ -395,8 +449,7 @@ def _hidden_fraction(frame, camera, point, colour):
         return 0.0
     vv, uu = np.mgrid[v0:v1, u0:u1]
     inside = (uu - uv[0]) ** 2 + (vv - uv[1]) ** 2 <= rho ** 2
-    labels = frame.labels_in(u0, v0, u1, v1)
-    covered = (labels != _BACKGROUND) | (labels == _DARK)
+    covered = frame.labels_in(u0, v0, u1, v1) != _BACKGROUND
     return float(covered[inside].mean()) if inside.any() else 0.0
 
 

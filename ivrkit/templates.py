@@ -1,4 +1,6 @@
-"""The template images for target detection, rendered from the simulator: ``python -m ivrkit templates``.
+"""The template images for target detection, rendered from the simulator.
+
+The command ``python -m ivrkit templates`` writes them into ``templates/``.
 
 Two templates, as in the report (its ``template-sphere.png`` and ``template-box.png``):
 ``sphere.png``, the orange target sphere, and ``box.png``, the orange box, each cut from camera 1's
@@ -39,7 +41,11 @@ MARGIN = 3
 
 
 def default_directory():
-    """The package's template directory, ``ivrkit/data/templates`` (the root ``templates/``)."""
+    """The package's template directory, ``ivrkit/data/templates`` (the root ``templates/``).
+
+    >>> default_directory().name
+    'templates'
+    """
     return Path(str(resources.files("ivrkit") / "data" / "templates"))
 
 
@@ -91,6 +97,11 @@ def write_templates(directory=None):
     -------
     list of Path
         The files written.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     [path.name for path in write_templates(folder)]
+    ['sphere.png', 'box.png']
     """
     directory = default_directory() if directory is None else Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -139,20 +150,39 @@ def load_templates(directory=None):
     ------
     FileNotFoundError
         If a template file is missing.
+
+    >>> {name: image.shape for name, image in load_templates().items()}
+    {'sphere': (29, 29, 3), 'box': (31, 19, 3)}
     """
     directory = default_directory() if directory is None else Path(directory)
     return dict(_load(str(directory.resolve())))
 
 
 def add_arguments(parser):
-    """Options of ``python -m ivrkit templates``."""
+    """Options of ``python -m ivrkit templates``.
+
+    >>> import argparse
+    >>> parser = argparse.ArgumentParser()
+    >>> add_arguments(parser)
+    >>> parser.parse_args(["--out", "elsewhere"]).out
+    'elsewhere'
+    """
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="directory to write sphere.png and box.png into "
                              "(default: the package's templates/)")
 
 
 def run(args):
-    """Render and write the templates; print where they went. Returns the exit code."""
+    """Render and write the templates; print where they went. Returns the exit code.
+
+    >>> import argparse, tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     code = run(argparse.Namespace(out=folder))  # doctest: +ELLIPSIS
+    /.../sphere.png
+    /.../box.png
+    >>> code
+    0
+    """
     for path in write_templates(args.out):
         print(path)
     return 0

@@ -110,6 +110,12 @@ def observe(images, cameras, *, previous=None, method="least_squares"):
     ------
     TypeError, ValueError
         If ``images`` or ``cameras`` is not a valid pair, or ``previous`` or ``method`` is bad.
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=800) as sim:
+    ...     seen = observe(sim.render(), sim.cameras, previous=[0.0, 0.0, 0.0])
+    >>> seen.end_effector.round(2) + 0.0, sorted(seen.pixels[0])
+    (array([0., 0., 9.]), ['blue', 'box', 'green', 'red', 'target', 'yellow'])
     """
     images, cameras = _check_images(images), _check_cameras(cameras)
     previous = None if previous is None else check_array("previous", previous, (3,))

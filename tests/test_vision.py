@@ -74,7 +74,8 @@ def test_triangulate_returns_projected_points(rng):
     points = rng.uniform([-6, -6, -1], [6, 6, 10], size=(50, 3))
     recovered = vision.triangulate(cam1.project(points), cam2.project(points), cam1, cam2)
     error = np.abs(recovered - points).max()
-    assert error < 1e-9, f"expected project-then-triangulate to return the points, got {error:.2e} m off (tolerance 1e-9 m)"
+    assert error < 1e-9, (f"expected project-then-triangulate to return the points, "
+                          f"got {error:.2e} m off (tolerance 1e-9 m)")
     single = vision.triangulate(cam1.project(points[0]), cam2.project(points[0]), cam1, cam2)
     assert single.shape == (3,)
 
@@ -160,7 +161,7 @@ def _hidden_behind(cam, behind, front):
 def test_sphere_hidden_in_one_camera_is_placed_from_the_other(behind, front):
     with ivrkit.Sim(image_size=800) as sim:
         q, margin = _hidden_behind(sim.cameras[1], behind, front)
-        assert margin > 1, f"no configuration hides {behind} behind {front} (margin {margin:.1f} px)"
+        assert margin > 1, f"nothing hides {behind} behind {front} (margin {margin:.1f} px)"
         sim.set_joints(q)
         images, truth = sim.render(), sim.truth()
         assert vision.find_spheres(images[1])[behind] is None
