@@ -51,8 +51,10 @@ MIN_SCORE = 0.3
 SCALES = {"sphere": (0.85, 1.15), "box": (0.75, 1.0)}
 
 #: A template placement needs this fraction of its window seen (not hidden by another part),
-#: and this fraction of its orange found orange.
-MIN_KNOWN = 0.4
+#: and this fraction of its orange found orange (the end effector in front of the target can
+#: leave only a ring of it).
+MIN_KNOWN = 0.3
+MIN_FOUND = 0.2
 
 #: How near (pixels) the other template's score counts when deciding which template wins.
 NEARBY = 6
@@ -250,7 +252,7 @@ def _masked_correlation(orange, known, sums, template, half):
     with np.errstate(invalid="ignore", divide="ignore"):
         score = (n * c - a * b) / np.sqrt(spread)
     # Too little of the window seen, or too little of the template's orange found: no match.
-    enough = (n >= MIN_KNOWN * th * tw) & (c >= MIN_KNOWN * template.sum()) & (spread > 0)
+    enough = (n >= MIN_KNOWN * th * tw) & (c >= MIN_FOUND * template.sum()) & (spread > 0)
     return np.where(enough, score, 0.0)
 
 

@@ -63,6 +63,10 @@ LINK_PRECISION = 0.01
 #: pixels may peek out, too few to be found, and the disc's rim is uncertain by a pixel).
 HIDDEN = 0.9
 
+#: Two rays through a sphere's centres that pass further apart than this (m) disagree: the
+#: sphere is left unlocated. (Over random configurations they pass within 2.2 cm.)
+MAX_GAP = 0.04
+
 #: A disc showing less than this fraction of itself is a sliver, too little to triangulate
 #: with: the sphere is placed from the other camera and the link length instead.
 BARELY_SEEN = 0.12
@@ -277,7 +281,9 @@ def locate_spheres(images, cameras):
       :data:`MOSTLY_HIDDEN` of itself, or too little silhouette, is fitted again with the
       radius its first 3-D estimate predicts, and triangulated again; one that shows only a
       sliver (less than :data:`BARELY_SEEN`) is treated as seen by the other camera only,
-      on the side where the sliver is;
+      on the side where the sliver is. If the two rays still pass more than :data:`MAX_GAP`
+      apart, the cameras disagree (the end effector half inside the orange sphere shows a
+      ragged patch, not a disc) and the sphere is left unlocated;
     - seen by one camera only: the sphere lies on that camera's ray *and* one link length
       from the sphere it hangs from (:data:`PARENTS`: green 3.5 m from blue, red 3 m from
       green, yellow and blue 2.5 m apart), if that one is located. The ray meets that sphere of
@@ -356,15 +362,20 @@ def _locate_spheres(frames, cameras):
                 b, (_, _, hidden) = blobs[k][colour], circles[k][colour]
                 if hidden and (shown[k] < MOSTLY_HIDDEN or b.free.sum() < 8):
                     uv[k][colour] = _sphere_circle(b, radius[k])[0]
-            point = _triangulate_pair(uv, colour, cameras)
+            point, gap = _triangulate_pair(uv, colour, cameras, gap=True)
+            if gap > MAX_GAP:
+                # The two rays miss each other: at least one centre is not the sphere's (say the
+                # end effector half inside the orange sphere). Better unlocated than wrong.
+                point = None
         located[colour] = point
     return located, uv
 
 
-def _triangulate_pair(uv, colour, cameras):
+def _triangulate_pair(uv, colour, cameras, *, gap=False):
     o1, d1 = _ray(cameras[0], uv[0][colour])
     o2, d2 = _ray(cameras[1], uv[1][colour])
-    return _intersect_rays(o1, d1, o2, d2)[0][0]
+    point, distance = _intersect_rays(o1, d1, o2, d2)
+    return (point[0], float(distance[0])) if gap else point[0]
 
 
 def _ray(camera, uv):

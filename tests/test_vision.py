@@ -264,6 +264,32 @@ def test_box_over_the_motion(motion):
     assert np.isnan(box[:, 0]).mean() <= 0.1
 
 
+def test_target_with_the_end_effector_on_it(rng):
+    # The control loop's situation: the red sphere in front of, beside or half inside the target.
+    q = random_joints(rng, 100_000)
+    red = kinematics.joint_positions(q)["red"]
+    cases = 0
+    with ivrkit.Sim(image_size=800, lighting="varying") as sim:
+        for t in np.linspace(0.5, 29.5, 12):
+            sim.step(t - sim.t)
+            goal = ivrkit.trajectories.target_position(sim.t) + rng.normal(scale=0.15, size=3)
+            distance = np.linalg.norm(red - goal, axis=1)
+            if distance.min() > 0.2:
+                continue
+            sim.set_joints(q[np.argmin(distance)])
+            seen, truth = vision.observe(sim.render(), sim.cameras), sim.truth()
+            cases += 1
+            assert seen.target is not None, f"t = {sim.t:.1f} s: target not located"
+            error = np.linalg.norm(seen.target - truth.target)
+            assert error < 0.03, (f"t = {sim.t:.1f} s: target expected within 0.03 m, "
+                                  f"got {error:.3f} m")
+            if seen.spheres["red"] is not None:
+                error = np.linalg.norm(seen.spheres["red"] - truth.spheres["red"])
+                assert error < 0.12, (f"t = {sim.t:.1f} s: red expected within 0.12 m or None, "
+                                      f"got {error:.3f} m")
+    assert cases >= 6, f"expected at least 6 configurations near the target, found {cases}"
+
+
 def test_sphere_and_box_told_apart_when_they_touch():
     image = np.full((120, 120, 3), 255, np.uint8)
     cv2.circle(image, (50, 60), 11, ORANGE, -1)
