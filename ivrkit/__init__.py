@@ -32,7 +32,7 @@ __version__ = "0.1.0"
 
 _SUBMODULES = {
     "world", "trajectories", "camera", "sim", "recorder",
-    "detection", "reconstruction", "angles", "target", "vision",
+    "colours", "detection", "reconstruction", "angles", "matching", "target", "vision",
     "kinematics", "workspace", "estimates", "nullspace", "control",
     "plots", "plots_vision", "plots_control", "widgets",
     "coursework", "grading", "feedback", "bench", "templates", "refresh",
