@@ -133,7 +133,7 @@ def show_cameras(images, *, marks=None, axes=None, titles=None, zoom=None):
         ax.set_title(titles[k], fontsize=10)
         ax.set_xlabel("u (px)")
         ax.set_ylabel("v (px)")
-        if marks:
+        if ax.get_legend_handles_labels()[1]:
             ax.legend(loc="lower right", fontsize=8)
     return axes
 
