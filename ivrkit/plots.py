@@ -138,34 +138,36 @@ def show_cameras(images, *, marks=None, axes=None, titles=None, zoom=None):
     return axes
 
 
-def plot_joints(recording, joints=(2, 3, 4), axes=None, *, observed=None):
-    """Commanded (and true, and optionally observed) joint angles over a recording, one axes each.
+def plot_joints(recording, joints=(2, 3, 4), axes=None, *, estimates=None):
+    """Commanded and true (and optionally estimated) joint angles over a recording, one axes each.
 
     Parameters
     ----------
     recording : ivrkit.recorder.Recording
     joints : sequence of int
-        Joint numbers 1–4 to plot.
+        Joint numbers 1–4 to plot (estimates exist for 2–4 only).
     axes : sequence of matplotlib Axes, optional
-    observed : (n, 4) or (n, 3) float, radians, optional
-        Estimated angles to overlay; an ``(n, 3)`` array holds q2, q3, q4.
+    estimates : dict str -> (n, 3) float, radians, optional
+        Method name -> estimated q2, q3, q4 per tick (NaN: none). The first is labelled with the
+        original topic ``/observed/jointN``, the others with the method's name after it.
 
     Returns
     -------
     axes : list of matplotlib Axes
     """
     if axes is None:
-        _, axes = plt.subplots(len(joints), 1, figsize=(9, 2.6 * len(joints)), sharex=True,
+        _, axes = plt.subplots(len(joints), 1, figsize=(9, 2.8 * len(joints)), sharex=True,
                                squeeze=False)
         axes = list(axes[:, 0])
     for ax, joint in zip(axes, joints):
         series = {topic("joint_command", joint): recording.command[:, joint - 1],
                   topic("joint_state", joint): recording.joints[:, joint - 1]}
-        if observed is not None:
-            column = joint - 1 if observed.shape[1] == 4 else joint - 2
-            series[topic("joint_observed", joint)] = observed[:, column]
-        rqt_plot(recording.t, series, ax, ylabel=f"q{joint} (rad)",
-                 styles={topic("joint_state", joint): {"ls": "--"}})
+        styles = {topic("joint_state", joint): {"ls": "--"}}
+        for i, (method, values) in enumerate((estimates or {}).items()):
+            name = topic("joint_observed", joint) + ("" if i == 0 else f" ({method})")
+            series[name] = np.asarray(values)[:, joint - 2]
+            styles[name] = {"lw": 1.0, "ls": "-" if i == 0 else ":"}
+        rqt_plot(recording.t, series, ax, ylabel=f"q{joint} (rad)", styles=styles)
         ax.label_outer()
     return axes
 

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from ivrkit import world
-from ivrkit.plots import rqt_plot
+from ivrkit.plots import plot_joints, rqt_plot
 
 #: Marker colours for the parts, in matplotlib's names.
 PART_COLOURS = {"yellow": "gold", "blue": "royalblue", "green": "limegreen", "red": "crimson",
@@ -320,23 +320,7 @@ def plot_joint_estimates(recording, estimates, axes=None, *, joints=(2, 3, 4)):
     >>> [line.get_label() for line in axes[0].lines][-1]
     '/observed/joint2'
     """
-    from ivrkit.plots import topic
-
-    if axes is None:
-        _, axes = plt.subplots(len(joints), 1, figsize=(9, 2.8 * len(joints)), sharex=True,
-                               squeeze=False)
-        axes = list(axes[:, 0])
-    for ax, joint in zip(axes, joints):
-        series = {topic("joint_command", joint): recording.command[:, joint - 1],
-                  topic("joint_state", joint): recording.joints[:, joint - 1]}
-        styles = {topic("joint_state", joint): {"ls": "--"}}
-        for i, (method, values) in enumerate(estimates.items()):
-            name = topic("joint_observed", joint) + ("" if i == 0 else f" ({method})")
-            series[name] = np.asarray(values)[:, joint - 2]
-            styles[name] = {"lw": 1.0, "ls": "-" if i == 0 else ":"}
-        rqt_plot(recording.t, series, ax, ylabel=f"q{joint} (rad)", styles=styles)
-        ax.label_outer()
-    return axes
+    return plot_joints(recording, joints, axes, estimates=estimates)
 
 
 def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None):

@@ -21,7 +21,7 @@ def test_rqt_plot_labels_series_with_topic_names():
 def test_plot_joints_and_plot_xyz_draw_one_axes_per_series():
     with ivrkit.Sim(image_size=32) as sim:
         recording = record_motion(sim, 1.0, progress=False)
-    axes = plots.plot_joints(recording, observed=recording.joints[:, 1:])
+    axes = plots.plot_joints(recording, estimates={"vision": recording.joints[:, 1:]})
     assert [ax.get_ylabel() for ax in axes] == ["q2 (rad)", "q3 (rad)", "q4 (rad)"]
     assert len(axes[0].get_lines()) == 3
     axes = plots.plot_xyz(recording.t, {"target": recording.target, "box": recording.box})
