@@ -47,16 +47,14 @@ def check_points(name, value, dim=3):
     ...
     ValueError: uv must have shape (2,) or (n, 2), got (3,)
     """
-    try:
-        array = check_array(name, value, (dim,))
-        return array[None, :], True
-    except ValueError as error:
-        shape = np.shape(value)
-        if len(shape) == 2:
-            return check_array(name, value, (None, dim)), False
-        if "finite" in str(error):
-            raise
-        raise ValueError(f"{name} must have shape ({dim},) or (n, {dim}), got {shape}") from None
+    if isinstance(value, (str, bytes)) or value is None:
+        check_array(name, value, (dim,))  # raises the TypeError for a non-array
+    shape = np.shape(value)
+    if shape == (dim,):
+        return check_array(name, value, (dim,))[None, :], True
+    if len(shape) == 2:
+        return check_array(name, value, (None, dim)), False
+    raise ValueError(f"{name} must have shape ({dim},) or (n, {dim}), got {shape}")
 
 
 def check_number(name, value, *, low=None, high=None, low_open=False):
@@ -122,8 +120,8 @@ def check_image(name, value):
     TypeError: image must have dtype uint8, got float64
     """
     if not isinstance(value, np.ndarray):
-        raise TypeError(f"image {name} must be a numpy array of shape (H, W, 3), "
-                        f"got {type(value).__name__}".replace("image image", "image"))
+        raise TypeError(f"{name} must be a numpy array of shape (H, W, 3), "
+                        f"got {type(value).__name__}")
     if value.dtype != np.uint8:
         raise TypeError(f"{name} must have dtype uint8, got {value.dtype}")
     if value.ndim != 3 or value.shape[2] != 3 or value.shape[0] < 1 or value.shape[1] < 1:
