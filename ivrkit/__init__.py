@@ -2,9 +2,14 @@
 
 The data flows through the modules in this order::
 
-    sim (world, robot, targets) -> camera (pinhole model) -> vision (pixels -> 3-D)
-    -> kinematics (SymPy FK, Jacobian) -> control (closed loop, null space)
-    -> plots / widgets (display only) -> coursework / grading (instructor side)
+    world, data, camera, sim (the world, its cameras, the simulation)
+    -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
+    -> vision/ (pixels -> 3-D positions, joint angles, the target)
+    -> control/ (the closed loop, null space)
+    -> plots/, widgets (display only)
+    -> coursework/, grading/, bench/ (notebooks, the instructor's side, measurements)
+
+Each stage imports only the stages before it (a test checks the layers).
 
 Conventions, used everywhere in the kit:
 
@@ -31,11 +36,9 @@ __all__ = ["Camera", "Sim", "SimConfig", "Truth"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "world", "trajectories", "camera", "sim", "recorder",
-    "colours", "detection", "reconstruction", "angles", "matching", "target", "vision",
-    "kinematics", "workspace", "estimates", "nullspace", "control",
-    "plots", "plots_vision", "plots_control", "widgets",
-    "coursework", "grading", "feedback", "bench", "templates", "refresh",
+    "checks", "world", "data", "trajectories", "camera", "sim", "recorder", "progress",
+    "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
+    "coursework", "grading", "bench", "templates",
 }
 
 

@@ -15,11 +15,11 @@ import sys
 
 # command -> (module, one-line help). Each module has add_arguments(parser) and run(args) -> int.
 COMMANDS = {
-    "release": ("ivrkit.coursework", "write student notebooks from the solution notebooks"),
-    "grade": ("ivrkit.grading", "grade submissions against the solution notebooks' tests"),
+    "release": ("ivrkit.coursework.release", "write student notebooks from the solution notebooks"),
+    "grade": ("ivrkit.grading.grade", "grade submissions against the solution notebooks' tests"),
     "templates": ("ivrkit.templates", "render the template images for target detection"),
-    "bench": ("ivrkit.bench", "measure accuracy and speed on this machine"),
-    "refresh": ("ivrkit.refresh", "store the outputs nbval checks in solution notebooks"),
+    "bench": ("ivrkit.bench.cli", "measure accuracy and speed on this machine"),
+    "refresh": ("ivrkit.coursework.refresh", "store the outputs nbval checks in solution notebooks"),
 }
 
 

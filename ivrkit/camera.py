@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ivrkit._checks import check_array, check_int, check_number, check_points
+from ivrkit.checks import check_array, check_int, check_number, check_points
 
 
 @dataclass(frozen=True)

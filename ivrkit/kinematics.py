@@ -33,8 +33,7 @@ import numpy as np
 import sympy
 
 from ivrkit import world
-from ivrkit._checks import check_array, check_joints
-from ivrkit.workspace import nearest_reachable, workspace_distance  # noqa: F401 (re-exported)
+from ivrkit.checks import check_q
 
 #: The joint variables q1..q4 (real SymPy symbols) used in every symbolic expression.
 JOINT_SYMBOLS = sympy.symbols("q1:5", real=True)
@@ -241,7 +240,7 @@ def _point_jacobians(q):
     return np.stack([functions[name](q) for name in POINT_NAMES], axis=1)
 
 
-def joint_jacobians(q):
+def joint_jacobians(q, *, check=True):
     """Return the Jacobian of every sphere centre on the arm.
 
     .. math::
@@ -254,6 +253,8 @@ def joint_jacobians(q):
     Parameters
     ----------
     q : (4,) or (n, 4) float, radians
+    check : bool
+        Validate ``q`` (shape, finite, limits); see :func:`forward_kinematics`.
 
     Returns
     -------
@@ -270,51 +271,21 @@ def joint_jacobians(q):
            [ 0. , -3.5,  0. ,  0. ],
            [ 0. ,  0. ,  0. ,  0. ]])
     """
-    rows, single = check_q(q)
+    rows, single = _rows(q, check)
     jacobians = _point_jacobians(rows)
     return {name: jacobians[0, i] if single else jacobians[:, i]
             for i, name in enumerate(POINT_NAMES)}
 
 
-def check_q(q, *, name="q", limits=True):
-    """Return joint angles as a float array, ``(4,)`` or ``(n, 4)``, and whether one was given.
-
-    Parameters
-    ----------
-    q : (4,) or (n, 4) array_like, radians
-    name : str
-        The parameter's name, for error messages.
-    limits : bool
-        Whether to insist on :data:`ivrkit.world.JOINT_LIMITS`.
-
-    Returns
-    -------
-    q : (n, 4) float, radians
-    single : bool
-        True if one ``(4,)`` vector was given.
-
-    Raises
-    ------
-    ValueError
-        On a wrong shape, NaN or infinite angles, or (with ``limits``) angles outside the limits.
-
-    >>> check_q([0, 0, 0, 0])
-    (array([[0., 0., 0., 0.]]), True)
-    >>> check_q([0, 2, 0, 0])
-    Traceback (most recent call last):
-    ...
-    ValueError: q[1]=2.0 is outside joint 2's limits [-1.571, 1.571]
-    """
-    array = np.asarray(q, dtype=float) if not isinstance(q, (str, bytes)) else q
-    single = getattr(array, "ndim", None) == 1
-    rows = check_array(name, q, (4,))[None, :] if single else check_array(name, q, (None, 4))
-    if limits:
-        for i, row in enumerate(rows):
-            rows[i] = check_joints(name if single else f"{name}[{i}]", row, world.JOINT_LIMITS)
-    return rows, single
+def _rows(q, check):
+    """``q`` as ``(n, 4)`` rows and whether one vector was given; validated if ``check``."""
+    if check:
+        q = check_q(q)
+    q = np.asarray(q, dtype=float)
+    return (q[None, :], True) if q.ndim == 1 else (q, False)
 
 
-def forward_kinematics(q):
+def forward_kinematics(q, *, check=True):
     """Return the end effector's position for joint angles ``q``.
 
     .. math::
@@ -326,6 +297,9 @@ def forward_kinematics(q):
     ----------
     q : (4,) or (n, 4) float, radians
         Joint angles within :data:`ivrkit.world.JOINT_LIMITS`.
+    check : bool
+        Validate ``q`` (shape, finite, limits). Inner loops that pass a checked float array
+        may skip it.
 
     Returns
     -------
@@ -339,12 +313,12 @@ def forward_kinematics(q):
     >>> forward_kinematics([0, np.pi / 2, 0, 0]).round(6)  # joint 2 tips the arm towards -y
     array([ 0. , -6.5,  2.5])
     """
-    rows, single = check_q(q)
+    rows, single = _rows(q, check)
     x = _fk(rows)
     return x[0] if single else x
 
 
-def jacobian(q):
+def jacobian(q, *, check=True):
     """Return the end effector's Jacobian ``dFK/dq`` at joint angles ``q``.
 
     .. math::
@@ -355,6 +329,8 @@ def jacobian(q):
     Parameters
     ----------
     q : (4,) or (n, 4) float, radians
+    check : bool
+        Validate ``q`` (shape, finite, limits); see :func:`forward_kinematics`.
 
     Returns
     -------
@@ -370,17 +346,19 @@ def jacobian(q):
            [ 0. , -6.5,  0. , -3. ],
            [ 0. ,  0. ,  0. ,  0. ]])
     """
-    rows, single = check_q(q)
+    rows, single = _rows(q, check)
     j = _jacobian(rows)
     return j[0] if single else j
 
 
-def joint_positions(q):
+def joint_positions(q, *, check=True):
     """Return the centre of every sphere on the arm for joint angles ``q``.
 
     Parameters
     ----------
     q : (4,) or (n, 4) float, radians
+    check : bool
+        Validate ``q`` (shape, finite, limits); see :func:`forward_kinematics`.
 
     Returns
     -------
@@ -396,6 +374,6 @@ def joint_positions(q):
     >>> joint_positions([0, 0, 0, 0])["green"]
     array([0., 0., 6.])
     """
-    rows, single = check_q(q)
+    rows, single = _rows(q, check)
     points = _points(rows)
     return {name: points[0, i] if single else points[:, i] for i, name in enumerate(POINT_NAMES)}

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ivrkit import trajectories
-from ivrkit._checks import check_number
+from ivrkit.checks import check_number
+from ivrkit.progress import progress_bar
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ def record_motion(sim, seconds, *, rate=10.0, joints=trajectories.sinusoidal_joi
     spheres = {}
     observed = {}
     frames = []
-    for tick in _progress(range(ticks), progress, "simulating"):
+    for tick in progress_bar(range(ticks), enabled=progress, description="simulating"):
         if joints is not None:
             sim.command(joints(sim.t))
         sim.step(1.0 / rate)
@@ -130,11 +131,3 @@ def _stack(values, ticks):
         if value is not None and np.shape(value) == shape:
             stacked[tick] = value
     return stacked
-
-
-def _progress(iterable, enabled, description):
-    if not enabled:
-        return iterable
-    from tqdm.auto import tqdm
-
-    return tqdm(iterable, desc=description, unit="tick", leave=False)

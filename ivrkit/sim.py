@@ -20,15 +20,14 @@ Determinism: the same sequence of calls gives the same pixels and the same numbe
 import os
 import sys
 from dataclasses import dataclass
-from importlib import resources
 from typing import Literal
 
 import numpy as np
 
-from ivrkit import trajectories, world
-from ivrkit._checks import check_array, check_choice, check_int, check_joints, check_number
+from ivrkit import trajectories
 from ivrkit.camera import default_cameras
-
+from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
+from ivrkit.data import urdf_path
 
 
 def _import_pybullet():
@@ -59,12 +58,6 @@ LIGHTING_MODES = ("fixed", "varying")
 _JOINTS = (0, 1, 2, 3)
 _SPHERE_LINKS = {"blue": 1, "green": 3, "red": 4}
 _PART_LINKS = {-1: "yellow", 0: "link1", 1: "blue", 2: "link2", 3: "link3", 4: "red"}
-
-
-def urdf_path(name):
-    """Path of one of the kit's URDF files: ``"robot"``, ``"target_sphere"`` or ``"box"``."""
-    check_choice("name", name, ("robot", "target_sphere", "box"))
-    return str(resources.files("ivrkit") / "data" / "urdf" / f"{name}.urdf")
 
 
 @dataclass(frozen=True)
@@ -228,7 +221,7 @@ class Sim:
             If ``q`` has the wrong shape, is not finite or is outside the joint limits.
         """
         self._check_open()
-        self._command = check_joints("q", q, world.JOINT_LIMITS)
+        self._command = check_q(q)
         self._drive()
 
     def set_joints(self, q):
@@ -244,7 +237,7 @@ class Sim:
             If ``q`` has the wrong shape, is not finite or is outside the joint limits.
         """
         self._check_open()
-        self._command = check_joints("q", q, world.JOINT_LIMITS)
+        self._command = check_q(q)
         for joint, angle in zip(_JOINTS, self._command):
             pybullet.resetJointState(self._robot, joint, angle, 0.0, physicsClientId=self._client)
         self._drive()

@@ -12,41 +12,27 @@ centred on the object's projected centre and leaves a margin of white around it.
 The same simulator calls give the same pixels, so running the command again rewrites identical
 files; ``tests/test_templates.py`` checks that against the committed ones.
 
->>> sorted(load_templates())
+Loading them is :func:`ivrkit.data.load_templates`; this module renders them (it needs the
+simulator, so vision never imports it).
+
+>>> sorted(render_templates())
 ['box', 'sphere']
->>> load_templates()["sphere"].shape
-(29, 29, 3)
 """
 
-import functools
 import math
-from importlib import resources
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from ivrkit import world
-
-#: Template names and the files they live in, in ``ivrkit/data/templates/``.
-TEMPLATE_FILES = {"sphere": "sphere.png", "box": "box.png"}
+from ivrkit.data import TEMPLATE_FILES, TEMPLATE_MARGIN, template_directory
+from ivrkit.sim import Sim
 
 #: When and how the templates are rendered.
 RENDER_TIME = 7.5
 RENDER_JOINTS = (0.0, 0.0, -math.pi / 2, 0.0)
 IMAGE_SIZE = 800
-
-#: White pixels kept around each object's outline, pixels.
-MARGIN = 3
-
-
-def default_directory():
-    """The package's template directory, ``ivrkit/data/templates`` (the root ``templates/``).
-
-    >>> default_directory().name
-    'templates'
-    """
-    return Path(str(resources.files("ivrkit") / "data" / "templates"))
 
 
 def render_templates():
@@ -61,8 +47,6 @@ def render_templates():
     >>> templates["box"].shape[0] > templates["box"].shape[1]     # the box stands upright
     True
     """
-    from ivrkit.sim import Sim
-
     with Sim(image_size=IMAGE_SIZE, lighting="fixed") as sim:
         sim.set_joints(RENDER_JOINTS)
         sim.step(RENDER_TIME)
@@ -81,7 +65,7 @@ def render_templates():
 def _crop(image, centre, half_size):
     """A window of odd size around ``centre`` holding ``half_size`` (u, v) plus the margin."""
     cu, cv = (int(round(c)) for c in centre)
-    hu, hv = (int(math.ceil(h)) + MARGIN for h in half_size)
+    hu, hv = (int(math.ceil(h)) + TEMPLATE_MARGIN for h in half_size)
     return image[cv - hv:cv + hv + 1, cu - hu:cu + hu + 1].copy()
 
 
@@ -103,7 +87,7 @@ def write_templates(directory=None):
     ...     [path.name for path in write_templates(folder)]
     ['sphere.png', 'box.png']
     """
-    directory = default_directory() if directory is None else Path(directory)
+    directory = template_directory() if directory is None else Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
     for name, image in render_templates().items():
@@ -116,46 +100,6 @@ def write_templates(directory=None):
         path.write_bytes(data.tobytes())
         written.append(path)
     return written
-
-
-@functools.lru_cache(maxsize=4)
-def _load(directory):
-    templates = {}
-    for name, filename in TEMPLATE_FILES.items():
-        path = Path(directory) / filename
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if image is None:
-            raise FileNotFoundError(f"template {name!r} not found at {path}; "
-                                    "run `python -m ivrkit templates` to render it")
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-        image.flags.writeable = False
-        templates[name] = image
-    return templates
-
-
-def load_templates(directory=None):
-    """Read the template images.
-
-    Parameters
-    ----------
-    directory : str or Path, optional
-        The package's template directory by default.
-
-    Returns
-    -------
-    dict of str -> (h, w, 3) uint8, RGB, read-only
-        ``"sphere"`` and ``"box"``.
-
-    Raises
-    ------
-    FileNotFoundError
-        If a template file is missing.
-
-    >>> {name: image.shape for name, image in load_templates().items()}
-    {'sphere': (29, 29, 3), 'box': (31, 19, 3)}
-    """
-    directory = default_directory() if directory is None else Path(directory)
-    return dict(_load(str(directory.resolve())))
 
 
 def add_arguments(parser):

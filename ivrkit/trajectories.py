@@ -16,7 +16,7 @@ array([3. , 0. , 6.5])
 
 import numpy as np
 
-from ivrkit._checks import check_array
+from ivrkit.checks import check_array
 
 
 def _times(name, t):

@@ -33,7 +33,7 @@ array([0.  , 1.  , 4.61])
 import numpy as np
 
 from ivrkit import world
-from ivrkit._checks import check_points
+from ivrkit.checks import check_points
 
 _L1, _L2, _L3 = world.LINK_LENGTHS
 #: Centre of the shell: joints 2 and 3, m.

@@ -13,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from ivrkit import bench, bench_accuracy, bench_speed
+from ivrkit import bench
+from ivrkit.bench import accuracy as bench_accuracy
+from ivrkit.bench import speed as bench_speed
 
 ROOT = Path(__file__).resolve().parents[1]
 

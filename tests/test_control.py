@@ -1,11 +1,12 @@
-"""Tests of ivrkit.control and ivrkit.nullspace: the algebra on seeded random inputs, then the
+"""Tests of ivrkit.control and ivrkit.control.nullspace: the algebra on seeded random inputs, then the
 closed loop on the real simulator (short runs at a small image size)."""
 
 import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import control, estimates, kinematics, nullspace, world
+from ivrkit import clearance, control, kinematics, world
+from ivrkit.control import estimates
 
 LIMITS = np.asarray(world.JOINT_LIMITS)
 
@@ -60,11 +61,11 @@ def test_null_space_motion_leaves_the_end_effector_still():
     for q in random_q(rng, 20):
         J = kinematics.jacobian(q)
         qdot0 = rng.normal(size=4)
-        moved = J @ nullspace.nullspace_projector(J, 0.0) @ qdot0
+        moved = J @ control.nullspace_projector(J, 0.0) @ qdot0
         assert np.abs(moved).max() < 1e-9, f"expected J N qdot0 = 0, got {moved}, tol 1e-9"
         # With damping the leak is k^2 (J J^T + k^2 I)^-1 J qdot0: small when k << sigma_min.
         k = 0.05
-        leak = J @ nullspace.nullspace_projector(J, k) @ qdot0
+        leak = J @ control.nullspace_projector(J, k) @ qdot0
         bound = k**2 / np.linalg.svd(J, compute_uv=False).min() ** 2 * np.linalg.norm(J @ qdot0)
         assert np.linalg.norm(leak) <= bound + 1e-12, f"leak {leak} above bound {bound}"
 
@@ -77,27 +78,27 @@ def test_end_effector_distance_cannot_change_in_the_null_space():
         J = kinematics.jacobian(q)
         x = kinematics.forward_kinematics(q)
         gradient = J.T @ (x - box) / np.linalg.norm(x - box)
-        projected = nullspace.nullspace_projector(J, 0.0) @ gradient
+        projected = control.nullspace_projector(J, 0.0) @ gradient
         assert np.abs(projected).max() < 1e-9, f"expected N grad w = 0, got {projected}"
 
 
-def test_arm_points_lie_on_the_links_and_their_jacobians_match_finite_differences():
+def test_link_points_lie_on_the_links_and_their_jacobians_match_finite_differences():
     rng = np.random.default_rng(4)
     h = 1e-6
     q = random_q(rng, 1, margin=2 * h)[0]
-    points, jacobians = nullspace.arm_points(q, per_link=3)
+    points, jacobians = control.link_points(q, per_link=3)
     assert points.shape == (6, 3) and jacobians.shape == (6, 3, 4)
     np.testing.assert_allclose(points[-1], kinematics.forward_kinematics(q))
     np.testing.assert_allclose(points[2], kinematics.joint_positions(q)["green"])
-    numeric = np.stack([(nullspace.arm_points(q + h * e, per_link=3)[0]
-                         - nullspace.arm_points(q - h * e, per_link=3)[0]) / (2 * h)
+    numeric = np.stack([(control.link_points(q + h * e, per_link=3)[0]
+                         - control.link_points(q - h * e, per_link=3)[0]) / (2 * h)
                         for e in np.eye(4)], axis=-1)
     np.testing.assert_allclose(jacobians, numeric, atol=1e-6)
 
 
 def test_bad_per_link_is_refused():
     with pytest.raises(ValueError, match="per_link must be a positive integer, got 0"):
-        nullspace.arm_points(np.zeros(4), per_link=0)
+        control.link_points(np.zeros(4), per_link=0)
 
 
 def test_avoidance_velocity_is_the_gradient_of_the_smooth_minimum():
@@ -106,14 +107,14 @@ def test_avoidance_velocity_is_the_gradient_of_the_smooth_minimum():
     softness = 0.3
 
     def w(q):
-        points, _ = nullspace.arm_points(q, per_link=4)
-        d = nullspace.box_distance(points[:-1], box)
+        points, _ = control.link_points(q, per_link=4)
+        d = clearance.box_distance(points[:-1], box)
         return -softness * np.log(np.sum(np.exp(-d / softness)))
 
     h = 1e-6
     for q in random_q(rng, 5):
         numeric = np.array([(w(q + h * e) - w(q - h * e)) / (2 * h) for e in np.eye(4)])
-        got = nullspace.avoidance_velocity(q, box, gain=1.0, softness=softness)
+        got = control.avoidance_velocity(q, box, gain=1.0, softness=softness)
         np.testing.assert_allclose(got, numeric, atol=1e-5)
 
 
@@ -166,16 +167,16 @@ def test_part_clearances_match_dense_sampling():
     q = random_q(rng, 30)
     spheres = kinematics.joint_positions(q)
     box = rng.uniform([-3, -3, 3], [3, 3, 8], size=(30, 3))
-    gaps = nullspace.part_clearances(spheres, box)
+    gaps = clearance.part_clearances(spheres, box)
     s = np.linspace(0, 1, 2001)[:, None, None]
     for i, (a, b) in enumerate((("yellow", "blue"), ("blue", "green"), ("green", "red"))):
         samples = spheres[a] + s * (spheres[b] - spheres[a])
-        dense = np.min([nullspace.box_distance(p, box) for p in samples], axis=0)
+        dense = np.min([clearance.box_distance(p, box) for p in samples], axis=0)
         np.testing.assert_allclose(gaps[f"link{i + 1}"], dense - world.LINK_RADII[i], atol=1e-5)
     for name in world.SPHERE_COLOURS:
         np.testing.assert_allclose(
-            gaps[name], nullspace.box_distance(spheres[name], box) - world.SPHERE_RADII[name])
-    np.testing.assert_allclose(nullspace.arm_clearance(spheres, box),
+            gaps[name], clearance.box_distance(spheres[name], box) - world.SPHERE_RADII[name])
+    np.testing.assert_allclose(clearance.arm_clearance(spheres, box),
                                np.min(list(gaps.values()), axis=0))
 
 
@@ -183,22 +184,22 @@ def test_keep_out_pushes_a_near_target_out_and_leaves_a_far_one():
     rng = np.random.default_rng(8)
     box = np.array([2.0, 2.2, 7.0])
     for target in box + rng.normal(scale=1.5, size=(20, 3)):
-        moved = nullspace.keep_out(target, box, 1.7)
-        gap = nullspace.box_distance(target, box)
+        moved = control.keep_out(target, box, 1.7)
+        gap = clearance.box_distance(target, box)
         if gap >= 1.7:
             np.testing.assert_array_equal(moved, target)
         else:
-            assert abs(nullspace.box_distance(moved, box) - 1.7) < 1e-9
+            assert abs(clearance.box_distance(moved, box) - 1.7) < 1e-9
 
 
 def test_geometry_refuses_bad_input():
     with pytest.raises(ValueError, match=r"box must hold 1 or 2 centres, got 3"):
-        nullspace.box_distance(np.zeros((2, 3)), np.zeros((3, 3)))
+        clearance.box_distance(np.zeros((2, 3)), np.zeros((3, 3)))
     with pytest.raises(ValueError, match=r"spheres must have .* missing \['red'\]"):
-        nullspace.arm_clearance({"yellow": np.zeros(3), "blue": np.zeros(3),
+        clearance.arm_clearance({"yellow": np.zeros(3), "blue": np.zeros(3),
                                  "green": np.zeros(3)}, np.zeros(3))
     with pytest.raises(ValueError, match=r"softness must be > 0, got 0"):
-        nullspace.avoidance_velocity(np.zeros(4), np.zeros(3), softness=0)
+        control.avoidance_velocity(np.zeros(4), np.zeros(3), softness=0)
 
 
 # --- estimates: gating what vision says -------------------------------------------------------

@@ -269,7 +269,7 @@ def test_gradebook_csv_and_feedback(batch):
 def test_jobs_two_gives_the_same_gradebook_as_jobs_one(batch, tmp_path):
     paths = [str(batch["paths"][name]) for name in ("full", "partial", "sys_exit")]
     one = grading.grade(paths, TOY_SOLUTIONS, timeout=TIMEOUT, jobs=1)
-    from ivrkit.feedback import gradebook_text
+    from ivrkit.grading.report import gradebook_text
 
     rows = list(csv.reader(batch["out"].open()))
     wanted = [row for row in rows[1:] if row[0] in paths]
@@ -305,7 +305,7 @@ def test_check_my_work_runs_visible_tests_only(tmp_path, monkeypatch, capsys):
     exec("import numpy as np\nSCALE = 2.0\nclose = lambda a, b: bool(np.allclose(a, b))\n"
          "def double(x):\n    return 2.0 * x\n"  # right on scalars, wrong on lists: hidden
          "def norm(v):\n    raise NotImplementedError()\n", namespace)
-    result = grading.check_my_work("01", namespace)
+    result = coursework.check_my_work("01", namespace)
     assert [test.passed for test in result.tests] == [True, False, False], result.text()
     assert "not done yet" in result.tests[1].message
     printed = capsys.readouterr().out

@@ -164,7 +164,7 @@ def test_urdf_joint_limits_match_the_world():
     import pybullet
     client = pybullet.connect(pybullet.DIRECT)
     try:
-        robot = pybullet.loadURDF(ivrkit.sim.urdf_path("robot"), physicsClientId=client)
+        robot = pybullet.loadURDF(ivrkit.data.urdf_path("robot"), physicsClientId=client)
         limits = [pybullet.getJointInfo(robot, j, physicsClientId=client)[8:10] for j in range(4)]
     finally:
         pybullet.disconnect(client)

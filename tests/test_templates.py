@@ -5,17 +5,17 @@ import argparse
 import numpy as np
 import pytest
 
-from ivrkit import templates, world
+from ivrkit import data, templates, world
 from ivrkit.__main__ import main
-from ivrkit.matching import template_masks
+from ivrkit.vision.matching import template_masks
 
 
 def test_command_regenerates_the_committed_files(tmp_path, capsys):
     assert main(["templates", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out.split()
-    assert len(printed) == len(templates.TEMPLATE_FILES)
-    for name, filename in templates.TEMPLATE_FILES.items():
-        committed = (templates.default_directory() / filename).read_bytes()
+    assert len(printed) == len(data.TEMPLATE_FILES)
+    for name, filename in data.TEMPLATE_FILES.items():
+        committed = (data.template_directory() / filename).read_bytes()
         rendered = (tmp_path / filename).read_bytes()
         assert rendered == committed, (
             f"{filename}: expected the rendered file to equal the committed one byte for byte, "
@@ -23,7 +23,7 @@ def test_command_regenerates_the_committed_files(tmp_path, capsys):
 
 
 def test_templates_show_the_objects_centred():
-    loaded = templates.load_templates()
+    loaded = data.load_templates()
     assert sorted(loaded) == ["box", "sphere"]
     for name, image in loaded.items():
         assert image.dtype == np.uint8 and image.ndim == 3
@@ -46,7 +46,7 @@ def test_templates_show_the_objects_centred():
 
 def test_missing_template_says_how_to_make_it(tmp_path):
     with pytest.raises(FileNotFoundError, match="python -m ivrkit templates"):
-        templates.load_templates(tmp_path)
+        data.load_templates(tmp_path)
 
 
 def test_run_writes_into_the_given_directory(tmp_path):

@@ -1,0 +1,349 @@
+"""The benchmark's accuracy measurements, all judged against the simulator's ground truth.
+
+- :func:`measure_vision`: spheres, joint angles and target over the sinusoidal motion;
+- :func:`measure_fk_table`: the report's figure 5, vision against forward kinematics;
+- :func:`measure_control`: closed-loop tracking and box clearance, with and without null space.
+
+Each returns a :class:`~ivrkit.bench.results.Section` whose rows stand next to the student
+report's figures and the course's requirement (joint errors below 0.15 rad). A module that is
+not there yet (or raises) gives rows with ``value=None`` and a note, never a crash.
+
+>>> section = measure_fk_table(configurations=[(0.0, 0.0, 0.0, 0.0)])
+>>> section.rows[0].name
+'q = (0, 0, 0, 0)'
+"""
+
+import importlib
+import math
+
+import numpy as np
+
+from ivrkit import world
+from ivrkit.bench.results import Row, Section, missing_section
+from ivrkit.sim import Sim
+
+#: The course's requirement on joint-angle errors, radians.
+JOINT_ERROR_LIMIT = 0.15
+
+_PI = math.pi
+#: The report's figure 5: joint configuration -> its vision-vs-FK distance, m.
+REPORT_FK_TABLE = {
+    (0.5, -0.5, 0.5, -0.5): 0.56, (-0.5, 0.5, -0.5, 0.5): 0.58, (0.5, 0.5, 0.5, 0.5): 0.57,
+    (-0.5, -0.5, -0.5, -0.5): 0.54, (1.0, 0.5, -1.0, 0.5): 0.64, (0.5, 1.0, -1.0, 0.5): 0.69,
+    (_PI / 2, _PI / 2, 0.1, 0.1): 0.65, (_PI, _PI / 2, 0.1, 0.1): 0.71,
+    (-_PI / 2, _PI / 2, 1.0, 0.5): 0.73, (-_PI, _PI / 2, 0.1, 0.1): 0.71,
+}
+
+_REPORT_RED = "vs FK: 0.54–0.73 m (fig. 5)"
+VISION_ROWS = (
+    ("sphere 3-D error, median", "m", "", None),
+    ("sphere 3-D error, p95", "m", "", None),
+    ("red sphere (end effector) 3-D error, median", "m", _REPORT_RED, None),
+    ("red sphere (end effector) 3-D error, p95", "m", _REPORT_RED, None),
+    ("spheres not located", "%", "", None),
+    *((f"joint {j} {kind}", "rad", f"fig. {j - 1} (plot only)", JOINT_ERROR_LIMIT)
+      for j in (2, 3, 4) for kind in ("RMSE", "max error")),
+    ("ticks without joint estimates", "%", "", None),
+    ("target RMSE x", "m", "fig. 4: x 'very accurate'", None),
+    ("target RMSE y", "m", "fig. 4: y 'very accurate'", None),
+    ("target RMSE z", "m", "fig. 4: z 'frequently not quite correct'", None),
+    ("target not located", "%", "", None),
+)
+
+CONTROL_ROWS = (
+    ("tracking error ‖x_e − p‖, RMS", "m", "figs. 6–8 (plots only)", None),
+    ("tracking error ‖x_e − p‖, max", "m", "", None),
+    ("unreachable-workspace floor w(p), RMS", "m", "", None),
+    ("unreachable-workspace floor w(p), max", "m", "", None),
+    ("tracking error above the floor, RMS", "m", "", None),
+    ("tracking error above the floor, RMS, with null space", "m", "figs. 9–11 (plots only)",
+     None),
+    ("box clearance, min, without null space", "m", "", None),
+    ("box clearance, min, with null space", "m", "figs. 9–11 (plots only)", None),
+    ("box clearance, median, without null space", "m", "", None),
+    ("box clearance, median, with null space", "m", "", None),
+)
+
+
+def optional(module_name, attributes=()):
+    """Import an ivrkit module that may not be written yet.
+
+    Returns
+    -------
+    (module, None) or (None, reason : str)
+
+    >>> optional("ivrkit.world", ["LINK_LENGTHS"])[1] is None
+    True
+    >>> optional("ivrkit.no_such_module")
+    (None, 'not available: ivrkit.no_such_module is missing')
+    """
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as error:
+        if error.name == module_name:
+            return None, f"not available: {module_name} is missing"
+        return None, f"not available: {module_name} failed to import ({error})"
+    except Exception as error:
+        return None, f"not available: {module_name} failed to import ({error})"
+    absent = [name for name in attributes if not hasattr(module, name)]
+    if absent:
+        return None, f"not available: {module_name} has no {', '.join(absent)}"
+    return module, None
+
+
+def _vision_estimates(vision, images, cameras, previous=None):
+    """One run of the vision pipeline: spheres, joint angles and target from two images.
+
+    Uses :func:`ivrkit.vision.observe` (each image classified once) where it exists, else
+    ``locate_spheres``, ``joint_angles`` and ``locate_target`` one after the other.
+
+    Parameters
+    ----------
+    vision : module
+        :mod:`ivrkit.vision`.
+    images : pair of (H, W, 3) uint8
+    cameras : pair of ivrkit.Camera
+    previous : (3,) float, radians, optional
+        The previous tick's joint estimate (it stands in for what hidden spheres cannot tell).
+
+    Returns
+    -------
+    dict
+        ``"sphere_<colour>"`` -> (3,) or None, ``"joints"`` -> (3,) or None (if the spheres
+        did not allow an estimate), ``"target"`` -> (3,) or None.
+    """
+    if hasattr(vision, "observe"):
+        seen = vision.observe(images, cameras, previous=previous)
+        spheres, joints, target = seen.spheres, seen.joints, seen.target
+    else:
+        spheres = vision.locate_spheres(images, cameras)
+        try:
+            joints = vision.joint_angles(spheres)
+        except ValueError:  # too few spheres seen: no estimate this tick
+            joints = None
+        target = vision.locate_target(images, cameras)
+    estimates = {f"sphere_{colour}": spheres.get(colour) for colour in world.SPHERE_COLOURS}
+    estimates.update(joints=joints, target=target)
+    return estimates
+
+
+def measure_vision(*, seconds=30.0, rate=10.0, image_size=800, lighting="fixed",
+                   progress=False):
+    """Run the vision pipeline over the sinusoidal motion and compare it with the truth.
+
+    Parameters
+    ----------
+    seconds : float
+        Length of the motion, simulated seconds (the course asks for at least 30).
+    rate : float, Hz
+        Vision ticks per simulated second (the joints are commanded once per tick).
+    image_size : int, pixels
+    lighting : {"fixed", "varying"}
+    progress : bool
+
+    Returns
+    -------
+    Section
+        Rows :data:`VISION_ROWS`; ``series`` holds ``t`` (n,) and ``joint_error`` (n, 3),
+        estimate minus truth for joints 2–4 (NaN where there was no estimate).
+
+    >>> [row.name for row in measure_vision(seconds=0.1).rows][:2]
+    ['sphere 3-D error, median', 'sphere 3-D error, p95']
+    """
+    title = (f"Vision ({lighting} lighting, {seconds:g} s of the sinusoidal motion, "
+             f"{max(1, round(seconds * rate))} ticks, {image_size} px)")
+    key = "vision" if lighting == "fixed" else f"vision_{lighting}"
+    vision, missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
+                                                  "locate_target"))
+    recorder, missing_recorder = optional("ivrkit.recorder", ("record_motion",))
+    if vision is None or recorder is None:
+        return missing_section(key, title, VISION_ROWS, missing or missing_recorder)
+
+    previous = [None]
+
+    def observe(images, cameras):
+        estimates = _vision_estimates(vision, images, cameras, previous[0])
+        previous[0] = estimates["joints"]
+        return estimates
+
+    try:
+        with Sim(image_size=image_size, lighting=lighting) as sim:
+            recording = recorder.record_motion(sim, seconds, rate=rate, observe=observe,
+                                               progress=progress)
+    except Exception as error:
+        return missing_section(key, title, VISION_ROWS, _failed(error))
+    return _vision_section(key, title, recording)
+
+
+def _vision_section(key, title, recording):
+    observed, n = recording.observed, len(recording.t)
+    sphere_errors = np.concatenate([
+        np.linalg.norm(observed[f"sphere_{c}"] - recording.spheres[c], axis=1)
+        for c in world.SPHERE_COLOURS])
+    located = np.isfinite(sphere_errors)
+    red = sphere_errors[-n:][located[-n:]]
+    joint_error = observed.get("joints", np.full((n, 3), np.nan)) - recording.joints[:, 1:]
+    joint_error = joint_error.reshape(n, 3)
+    estimated = np.all(np.isfinite(joint_error), axis=1)
+    target_error = observed.get("target", np.full((n, 3), np.nan)).reshape(n, 3) - recording.target
+    target_seen = np.all(np.isfinite(target_error), axis=1)
+    values = [_percentile(sphere_errors[located], 50), _percentile(sphere_errors[located], 95),
+              _percentile(red, 50), _percentile(red, 95), 100 * (1 - located.mean())]
+    for j in range(3):
+        errors = joint_error[estimated, j]
+        values += [_rms(errors), float(np.max(np.abs(errors))) if errors.size else None]
+    values.append(100 * (1 - estimated.mean()))
+    values += [_rms(target_error[target_seen, axis]) for axis in range(3)]
+    values.append(100 * (1 - target_seen.mean()))
+    notes = {0: "all four spheres, where located", 2: "where located",
+             5: "estimate − measured joint angle"}
+    rows = [Row(name, value, unit, report=report, limit=limit, note=notes.get(i, ""))
+            for i, ((name, unit, report, limit), value) in enumerate(zip(VISION_ROWS, values))]
+    return Section(key, title, rows, series={"t": recording.t, "joint_error": joint_error})
+
+
+def measure_fk_table(*, configurations=tuple(REPORT_FK_TABLE), image_size=800):
+    """The report's figure 5: the end effector by vision and by forward kinematics.
+
+    Each configuration is placed at once (``Sim.set_joints``), both cameras render, and the red
+    sphere located by vision is compared with :func:`ivrkit.kinematics.forward_kinematics`.
+
+    Parameters
+    ----------
+    configurations : sequence of (4,) float, radians
+    image_size : int, pixels
+
+    Returns
+    -------
+    Section
+        One row per configuration (vision vs FK distance, m, next to the report's), then the
+        smallest and largest distance and the largest FK-vs-truth distance (a check on FK).
+    """
+    title = f"FK table (report's figure 5; {image_size} px, fixed lighting)"
+    names = [_q_name(q) for q in configurations]
+    specs = [(name, "m", _report_distance(q), None) for name, q in zip(names, configurations)]
+    summary = [("vision vs FK, min", "m", "0.54 m", None), ("vision vs FK, max", "m", "0.73 m", None),
+               ("FK vs simulator truth, max", "m", "", None)]
+    kinematics, missing = optional("ivrkit.kinematics", ("forward_kinematics",))
+    vision, missing_vision = optional("ivrkit.vision", ("locate_spheres",))
+    if kinematics is None:
+        return missing_section("fk", title, specs + summary, missing)
+    rows, distances, fk_errors = [], [], []
+    with Sim(image_size=image_size) as sim:
+        for (name, unit, report, _), q in zip(specs, configurations):
+            sim.set_joints(q)
+            fk = kinematics.forward_kinematics(q)
+            fk_errors.append(float(np.linalg.norm(fk - sim.truth().end_effector)))
+            red, note = None, missing_vision
+            if vision is not None:
+                try:
+                    red = vision.locate_spheres(sim.render(), sim.cameras)["red"]
+                    note = "red sphere not located" if red is None else (
+                        f"vision {_vector(red)}, FK {_vector(fk)}")
+                except Exception as error:
+                    note = _failed(error)
+            distance = None if red is None else float(np.linalg.norm(np.asarray(red) - fk))
+            distances.append(distance)
+            rows.append(Row(name, distance, unit, report=report, note=note))
+    found = [d for d in distances if d is not None]
+    extremes = (min(found), max(found)) if found else (None, None)
+    for (name, unit, report, _), value in zip(summary, extremes):
+        rows.append(Row(name, value, unit, report=report, note="over the located ones"))
+    rows.append(Row(summary[2][0], max(fk_errors), "m", note="checks FK against pybullet"))
+    return Section("fk", title, rows)
+
+
+def measure_control(*, seconds=30.0, image_size=800, after=3.0, progress=False):
+    """Closed-loop tracking of the orange sphere, and box clearance with and without null space.
+
+    Two runs of :func:`ivrkit.control.follow_target` from the same start, one with the
+    null-space term. Tracking statistics cover ``t >= after`` (the arm starts upright, far from
+    the target); clearance covers the whole run.
+
+    Parameters
+    ----------
+    seconds : float
+        Simulated seconds per run.
+    image_size : int, pixels
+    after : float, seconds
+    progress : bool
+
+    Returns
+    -------
+    Section
+        Rows :data:`CONTROL_ROWS`; ``series`` holds both runs' ``t``, tracking error, floor and
+        clearance.
+
+    >>> [row.name for row in measure_control(seconds=0.2).rows][:1]
+    ['tracking error ‖x_e − p‖, RMS']
+    """
+    title = (f"Control ({seconds:g} s per run, {image_size} px, vision in the loop; "
+             f"tracking over t ≥ {after:g} s)")
+    control, missing = optional("ivrkit.control", ("follow_target",))
+    workspace, missing_ws = optional("ivrkit.workspace", ("workspace_distance",))
+    vision, missing_vision = optional("ivrkit.vision", ("locate_spheres", "locate_target"))
+    if vision is None:  # the loop sees the end effector and the target through vision only
+        missing_vision += " (the control loop sees through it)"
+    reason = missing or missing_ws or missing_vision
+    if reason is not None:
+        return missing_section("control", title, CONTROL_ROWS, reason)
+    runs = {}
+    try:
+        for nullspace in (False, True):
+            with Sim(image_size=image_size) as sim:
+                runs[nullspace] = control.follow_target(sim, seconds, nullspace=nullspace,
+                                                        progress=progress)
+    except Exception as error:
+        return missing_section("control", title, CONTROL_ROWS, _failed(error))
+    plain, avoiding = runs[False], runs[True]
+    after = min(after, float(plain.t[-1]))  # a run shorter than `after` keeps its last tick
+    late = plain.t >= after - 1e-9
+    distance = np.linalg.norm(plain.end_effector - plain.target, axis=1)
+    floor = workspace.workspace_distance(plain.target)
+    after_text = f"t ≥ {after:g} s"
+    values_notes = [
+        (_rms(distance[late]), after_text),
+        (float(np.max(distance[late])), after_text),
+        (_rms(floor[late]), "no controller can do better"),
+        (float(np.max(floor[late])), "the target leaves the workspace"),
+        (plain.rms_tracking_error(after=after), "Run.rms_tracking_error"),
+        (avoiding.rms_tracking_error(after=after), "Run.rms_tracking_error"),
+        (float(np.min(plain.clearance)), "arm surface to box surface, truth"),
+        (float(np.min(avoiding.clearance)), "arm surface to box surface, truth"),
+        (_percentile(plain.clearance, 50), ""),
+        (_percentile(avoiding.clearance, 50), ""),
+    ]
+    rows = [Row(name, value, unit, report=report, limit=limit, note=note)
+            for (name, unit, report, limit), (value, note) in zip(CONTROL_ROWS, values_notes)]
+    series = {"t": plain.t, "distance": distance, "floor": floor,
+              "clearance": plain.clearance, "t_nullspace": avoiding.t,
+              "clearance_nullspace": avoiding.clearance}
+    return Section("control", title, rows, series=series)
+
+
+def _failed(error):
+    return f"failed: {type(error).__name__}: {str(error)[:160]}"
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else None
+
+
+def _percentile(values, q):
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+def _q_name(q):
+    names = {_PI: "π", -_PI: "−π", _PI / 2: "π/2", -_PI / 2: "−π/2"}
+    return "q = (" + ", ".join(names.get(float(v), f"{float(v):g}") for v in q) + ")"
+
+
+def _report_distance(q):
+    for known, distance in REPORT_FK_TABLE.items():
+        if np.allclose(known, q):
+            return f"{distance:.2f} m"
+    return ""
+
+
+def _vector(v):
+    return "(" + ", ".join(f"{float(x):.2f}" for x in v) + ")"

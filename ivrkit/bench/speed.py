@@ -1,0 +1,255 @@
+"""The benchmark's speed measurements: renders, vision ticks, and the solution notebooks.
+
+Timings are wall-clock (``time.perf_counter``) and reported as the median of N repeats, with the
+best of N kept in the row's details: on a shared machine the median says what a student will
+see, the best what the code costs. Comparisons are made inside one run, interleaved tick by tick,
+so that a busy machine slows both sides alike: ivrkit's *vision tick* (``step(0.1)`` and
+``render()`` of both cameras) against two bare pybullet renders of the robot URDF alone, in a
+client of its own, posed the same way.
+
+>>> section = measure_render((32,), repeats=1)
+>>> [row.name for row in section.rows]
+['render, 32 px, per camera']
+"""
+
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from ivrkit import trajectories
+from ivrkit.bench.results import Row, Section, missing_section
+from ivrkit.camera import default_cameras
+from ivrkit.data import urdf_path
+from ivrkit.progress import progress_bar
+from ivrkit.sim import Sim
+
+#: The solution notebooks the kit ships, in course order (``solutions/NAME.ipynb``).
+NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
+             "04_target_detection", "05_forward_kinematics", "06_closed_loop_control",
+             "07_null_space_control")
+
+#: The world issue's requirements on one vision tick at 800 px.
+TICK_COST_LIMIT = 1.5     # at most 1.5x two bare pybullet renders
+REAL_TIME_LIMIT = 2.0     # at least 2x faster than real time
+
+
+def measure_render(sizes=(200, 400, 800), *, repeats=10, progress=False):
+    """Time ``Sim.render()`` at several image sizes.
+
+    Parameters
+    ----------
+    sizes : sequence of int, pixels
+    repeats : int
+        Renders of both cameras per size (after one warm-up render).
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Section
+        One row per size: milliseconds per render per camera, median of ``repeats``.
+    """
+    rows = []
+    for size in progress_bar(sizes, enabled=progress, description="render sizes"):
+        with Sim(image_size=size) as sim:
+            sim.set_joints(trajectories.sinusoidal_joints(5.0))
+            sim.render()
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                sim.render()
+                times.append((time.perf_counter() - start) * 1000 / 2)
+        rows.append(_timing_row(f"render, {size} px, per camera", times,
+                                note=f"median of {repeats}"))
+    return Section("render", "Speed: rendering (pybullet CPU renderer)", rows)
+
+
+def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
+    """Time vision ticks against bare pybullet renders of the robot alone, interleaved.
+
+    Each tick commands the sinusoidal joints, then times (a) ivrkit's vision tick,
+    ``sim.step(interval)`` and ``sim.render()``; (b) two bare ``getCameraImage`` calls of the robot
+    URDF alone, posed like the simulated arm, in a pybullet client of its own; (c) the vision
+    pipeline on the tick's images, if :mod:`ivrkit.vision` is there.
+
+    Parameters
+    ----------
+    ticks : int
+    image_size : int, pixels
+    interval : float, seconds
+        Simulated time per tick.
+    progress : bool
+
+    Returns
+    -------
+    Section
+        Milliseconds per vision tick, per bare render pair, per vision pipeline run (medians);
+        the tick's cost relative to the bare renders (median of the per-tick ratios); and real-time
+        factors, simulated seconds over wall-clock (and over CPU) seconds.
+
+    >>> section = measure_tick(ticks=1, image_size=32)
+    >>> section.rows[2].name, section.rows[2].value > 0
+    ('vision tick / bare renders', True)
+    """
+    from ivrkit.bench.accuracy import _vision_estimates, optional
+
+    vision, vision_missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
+                                                         "locate_target"))
+    tick_ms, tick_cpu_ms, bare_ms, vision_ms, vision_cpu_ms = [], [], [], [], []
+    previous = None
+    with Sim(image_size=image_size) as sim, _BareRobot(image_size) as bare:
+        sim.render()
+        bare.render()
+        for _ in progress_bar(range(ticks), enabled=progress, description="vision ticks"):
+            sim.command(trajectories.sinusoidal_joints(sim.t))
+            start, start_cpu = time.perf_counter(), time.process_time()
+            sim.step(interval)
+            images = sim.render()
+            tick_ms.append((time.perf_counter() - start) * 1000)
+            tick_cpu_ms.append((time.process_time() - start_cpu) * 1000)
+            bare.set_joints(sim.truth().joints)
+            start = time.perf_counter()
+            bare.render()
+            bare_ms.append((time.perf_counter() - start) * 1000)
+            if vision is not None:
+                start, start_cpu = time.perf_counter(), time.process_time()
+                previous = _vision_estimates(vision, images, sim.cameras, previous)["joints"]
+                vision_ms.append((time.perf_counter() - start) * 1000)
+                vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
+    tick_ms, bare_ms = np.array(tick_ms), np.array(bare_ms)
+    ratio = np.median(tick_ms / bare_ms)
+    real_time = interval * 1000 / np.median(tick_ms)
+    real_time_cpu = interval * 1000 / max(np.median(tick_cpu_ms), 1e-3)
+    size = f"{image_size} px"
+    rows = [
+        _timing_row(f"vision tick: step({interval:g}) + render() of both cameras, {size}", tick_ms,
+                    note=f"median of {ticks}"),
+        _timing_row(f"bare pybullet: 2 renders of the robot URDF alone, {size}", bare_ms,
+                    note="same run, interleaved"),
+        Row("vision tick / bare renders", float(ratio), "x", limit=TICK_COST_LIMIT,
+            note="median of per-tick ratios"),
+        Row("real-time factor of a vision tick", float(real_time), "x", limit=REAL_TIME_LIMIT,
+            below=False, note=(f"{interval:g} s simulated / median wall-clock tick; best tick "
+                               f"{interval * 1000 / tick_ms.min():.2f} x"),
+            details={"best": float(interval * 1000 / tick_ms.min())}),
+        Row("real-time factor of a vision tick, CPU time", float(real_time_cpu), "x",
+            limit=REAL_TIME_LIMIT, below=False,
+            note="median process CPU time per tick: what other processes' load does not change"),
+    ]
+    loop_names = ("vision pipeline per tick", "real-time factor, vision tick + vision pipeline",
+                  "real-time factor, vision tick + vision pipeline, CPU time")
+    if vision is None:
+        rows += [Row(name, None, unit, note=vision_missing)
+                 for name, unit in zip(loop_names, ("ms", "x", "x"))]
+    else:
+        loop_ms = np.median(tick_ms + np.array(vision_ms))
+        loop_cpu_ms = max(np.median(np.array(tick_cpu_ms) + np.array(vision_cpu_ms)), 1e-3)
+        pipeline = ("vision.observe: spheres, joint angles, target, box"
+                    if hasattr(vision, "observe") else "locate spheres, joint angles, target")
+        rows += [_timing_row(loop_names[0], vision_ms, note=pipeline),
+                 Row(loop_names[1], float(interval * 1000 / loop_ms), "x",
+                     note="median wall-clock"),
+                 Row(loop_names[2], float(interval * 1000 / loop_cpu_ms), "x",
+                     note="median process CPU time")]
+    return Section("tick", f"Speed: one vision tick ({ticks} ticks, {size})", rows)
+
+
+def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, skip=None,
+                      progress=False):
+    """Execute each solution notebook with nbclient and time it.
+
+    Parameters
+    ----------
+    directory : str or Path
+        Where the notebooks are (each runs with this as its working directory).
+    names : sequence of str
+        Notebook names without ``.ipynb``; notebooks found in ``directory`` but not named are
+        timed too.
+    timeout : float, seconds
+        Per cell.
+    skip : str or None
+        If given, time nothing and note this reason on every row (``--quick`` skips them).
+    progress : bool
+
+    Returns
+    -------
+    Section
+        Seconds per notebook; a notebook that is missing or fails gets ``None`` and a note.
+
+    >>> measure_notebooks("no-such-directory", names=["01_x"]).rows[0].note
+    'not in no-such-directory/'
+    """
+    directory = Path(directory)
+    found = sorted(p.stem for p in directory.glob("[0-9][0-9]_*.ipynb")) if directory.is_dir() else []
+    names = list(names) + [name for name in found if name not in names]
+    title = f"Speed: executing the solution notebooks ({directory}/)"
+    if skip is not None:
+        return missing_section("notebooks", title, [(n, "s", "", None) for n in names], skip)
+    rows = []
+    for name in progress_bar(names, enabled=progress, description="notebooks"):
+        path = directory / f"{name}.ipynb"
+        if not path.is_file():
+            rows.append(Row(name, None, "s", note=f"not in {directory}/"))
+            continue
+        seconds, error = _execute(path, timeout)
+        rows.append(Row(name, seconds if error is None else None, "s",
+                        note="nbclient, one run" if error is None else f"failed: {error}"))
+    return Section("notebooks", title, rows)
+
+
+def _execute(path, timeout):
+    """Run one notebook in a fresh kernel; return (seconds, None) or (None, error text)."""
+    import nbclient
+    import nbformat
+
+    notebook = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(notebook, timeout=timeout, kernel_name="python3",
+                                     resources={"metadata": {"path": str(path.parent)}})
+    start = time.perf_counter()
+    try:
+        client.execute()
+    except Exception as error:  # a failing notebook is a row, not the end of the benchmark
+        text = re.sub(r"\x1b\[[0-9;]*m", "", str(error)).strip()  # no terminal colours
+        return None, f"{type(error).__name__}: {(text.splitlines() or [''])[-1][:120]}"
+    return time.perf_counter() - start, None
+
+
+class _BareRobot:
+    """The robot URDF alone in a pybullet client of its own, rendered as plainly as pybullet can."""
+
+    def __init__(self, image_size):
+        self.size = image_size
+        cameras = default_cameras(image_size)
+        self.view = [cam.gl_view_matrix() for cam in cameras]
+        self.projection = [cam.gl_projection_matrix(near=1.0, far=60.0) for cam in cameras]
+        self.client = pybullet.connect(pybullet.DIRECT)
+        self.robot = pybullet.loadURDF(urdf_path("robot"), useFixedBase=True,
+                                       physicsClientId=self.client)
+
+    def set_joints(self, q):
+        for joint, angle in enumerate(q):
+            pybullet.resetJointState(self.robot, joint, float(angle), physicsClientId=self.client)
+
+    def render(self):
+        return [pybullet.getCameraImage(self.size, self.size, view, projection,
+                                        renderer=pybullet.ER_TINY_RENDERER,
+                                        flags=pybullet.ER_NO_SEGMENTATION_MASK,
+                                        physicsClientId=self.client)
+                for view, projection in zip(self.view, self.projection)]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        pybullet.disconnect(physicsClientId=self.client)
+
+
+def _timing_row(name, milliseconds, *, note=""):
+    milliseconds = np.asarray(milliseconds, dtype=float)
+    best = float(milliseconds.min())
+    note = f"{note}, best {best:.1f} ms" if note else f"best {best:.1f} ms"
+    return Row(name, float(np.median(milliseconds)), "ms", note=note,
+               details={"best": best, "n": int(milliseconds.size)})

@@ -1,0 +1,48 @@
+"""Coursework: the notebooks' cells, the release step, and the student's ``check_my_work``.
+
+- :mod:`ivrkit.coursework.cells` — cells in nbgrader's schema and the marker regions in them;
+- :mod:`ivrkit.coursework.release` — solution notebooks to student notebooks
+  (``python -m ivrkit release``);
+- :mod:`ivrkit.coursework.refresh` — the outputs nbval checks (``python -m ivrkit refresh``);
+- :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`.
+
+This package lists their public names.
+
+>>> from ivrkit import coursework
+>>> coursework.student_source("x = 1\\n### BEGIN SOLUTION\\nx = 2\\n### END SOLUTION")
+'x = 1\\n# YOUR CODE HERE\\nraise NotImplementedError()'
+"""
+
+from ivrkit.coursework.cells import (
+                                     CODE_STUB,
+                                     HIDDEN,
+                                     MARKDOWN_STUB,
+                                     SOLUTION,
+                                     cell_points,
+                                     cell_role,
+                                     check_nbgrader_metadata,
+                                     describe_cell,
+                                     full_source,
+                                     grade_id,
+                                     nbgrader_metadata,
+                                     python_source,
+                                     split_regions,
+                                     student_source,
+                                     visible_source,
+)
+from ivrkit.coursework.release import (
+                                     ReleaseResult,
+                                     notebook_text,
+                                     read_notebook,
+                                     release,
+                                     release_notebook,
+                                     released_text,
+)
+from ivrkit.coursework.student import CheckResult, TestResult, check_my_work, explain, find_notebook
+
+__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult",
+           "TestResult", "cell_points", "cell_role", "check_my_work", "check_nbgrader_metadata",
+           "describe_cell", "explain", "find_notebook", "full_source", "grade_id",
+           "nbgrader_metadata", "notebook_text", "python_source", "read_notebook", "release",
+           "release_notebook", "released_text", "split_regions", "student_source",
+           "visible_source"]

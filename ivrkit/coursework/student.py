@@ -1,0 +1,221 @@
+"""The student's side: ``check_my_work`` runs the visible tests of the open notebook.
+
+It runs in the student's own kernel, on the student's own functions, and shows a table; it never
+reads, runs or shows a hidden test. :class:`TestResult` and :func:`explain` (a failed test in a
+student's words) are shared with the grader (:mod:`ivrkit.grading`). Nothing here imports IPython
+until a function that displays is called.
+"""
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ivrkit.coursework.cells import (cell_points, cell_role, describe_cell, grade_id, python_source,
+                                     visible_source)
+from ivrkit.coursework.release import read_notebook
+
+HIDDEN_NOTE = ("These are the visible tests only. Hidden tests are run when your work is graded, "
+               "so passing all of these does not guarantee full marks.")
+
+
+@dataclass(frozen=True)
+class TestResult:
+    """One test cell's result: ``points`` earned of ``max_points``, and why (``message``)."""
+
+    name: str
+    points: float
+    max_points: float
+    passed: bool
+    message: str
+
+    def to_dict(self):
+        """Return the result as the JSON object ``{"name", "points", ...}``."""
+        return {"name": self.name, "points": self.points, "max_points": self.max_points,
+                "passed": self.passed, "message": self.message}
+
+
+def explain(ename, evalue, *, status="error", part="visible", timeout=None):
+    """Return in a student's words why a test failed.
+
+    Parameters
+    ----------
+    ename, evalue : str
+        The exception's class name and message ("" when there was none).
+    status : str
+        ``"error"``, ``"timeout"``, ``"dead"``, ``"not run"`` or ``"incomplete"``.
+    part : str
+        ``"visible"`` or ``"hidden"``: which part of the test cell failed.
+    timeout : float or None, seconds
+
+    >>> explain("NotImplementedError", "")
+    'not done yet: the code still raises NotImplementedError (replace that line with your solution)'
+    >>> explain("AssertionError", "angle off by 0.3 rad", part="hidden")
+    'a hidden test failed: angle off by 0.3 rad'
+    """
+    where = "a hidden test" if part == "hidden" else "a test"
+    if status == "timeout":
+        limit = f" {timeout:g} s" if timeout else ""
+        return (f"{where} took longer than the{limit} time limit and was stopped; look for an "
+                f"endless loop or a much slower method than needed")
+    if status == "dead":
+        return ("Python stopped or crashed while running this (os._exit, a crash in compiled "
+                "code or running out of memory); the tests after it ran in a fresh kernel")
+    if status == "not run":
+        return "not run: the kernel stopped or hung too many times before this test"
+    if status == "incomplete":
+        return (f"{where} did not run to its end, so it cannot count (something stopped it "
+                f"without an error message)")
+    if ename == "NotImplementedError":
+        return ("not done yet: the code still raises NotImplementedError (replace that line "
+                "with your solution)")
+    if ename == "NameError":
+        return (f"{evalue}: the test needs something your notebook does not define; did you "
+                f"delete or rename a function, or leave a cell unfinished?")
+    if ename == "SystemExit":
+        return "your code called sys.exit() or exit(), which stops Python; return a value instead"
+    if ename == "KeyboardInterrupt":
+        return f"{where} was interrupted (it ran too long?)"
+    if ename == "AssertionError":
+        return f"{where} failed" + (f": {evalue}" if evalue else "")
+    return f"{where} raised {ename}" + (f": {evalue}" if evalue else "")
+
+
+# --- check_my_work: the student's visible tests, in the student's kernel ---------------------
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The visible tests' results for one notebook, as :func:`check_my_work` found them."""
+
+    notebook: str
+    tests: tuple
+
+    @property
+    def passed(self):
+        """How many visible tests pass."""
+        return sum(test.passed for test in self.tests)
+
+    def text(self):
+        """Return the results as a plain-text table."""
+        width = max([len(test.name) for test in self.tests] + [4])
+        lines = [f"Visible tests of {self.notebook}: {self.passed} of {len(self.tests)} pass", ""]
+        for test in self.tests:
+            verdict = "pass" if test.passed else f"FAIL  {test.message}"
+            lines.append(f"  {test.name:<{width}}  {test.max_points:>4g} pts  {verdict}")
+        return "\n".join(lines + ["", HIDDEN_NOTE])
+
+    def html(self):
+        """Return the results as an HTML table."""
+        from html import escape
+
+        rows = "".join(
+            f"<tr><td><code>{escape(test.name)}</code></td><td>{test.max_points:g}</td>"
+            f"<td style='color:{'green' if test.passed else '#b00'}'>"
+            f"{'pass' if test.passed else 'fail: ' + escape(test.message)}</td></tr>"
+            for test in self.tests)
+        return (f"<p><b>Visible tests of {escape(self.notebook)}: {self.passed} of "
+                f"{len(self.tests)} pass</b></p><table><tr><th>test</th><th>points</th>"
+                f"<th>result</th></tr>{rows}</table><p><i>{escape(HIDDEN_NOTE)}</i></p>")
+
+    def __repr__(self):
+        return f"CheckResult({self.notebook!r}: {self.passed}/{len(self.tests)} visible tests pass)"
+
+
+def find_notebook(notebook_name, start=None):
+    """Return the path of ``notebooks/<name>.ipynb`` (or ``solutions/``) near folder ``start``.
+
+    Looks in ``start/notebooks``, ``start/solutions``, then the same under ``start``'s parent;
+    ``notebook_name`` may omit ``.ipynb`` or be just the number (``"03"``).
+
+    Raises
+    ------
+    FileNotFoundError
+        If no such notebook is found.
+
+    >>> find_notebook("99_nothing", start="/")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: notebook_name '99_nothing' matches no notebook in notebooks/ or solutions/ of / or its parent
+    """
+    start = Path.cwd() if start is None else Path(start)
+    stem = str(notebook_name).removesuffix(".ipynb")
+    for base in (start, start.parent):
+        for folder in (base / "notebooks", base / "solutions"):
+            if (folder / f"{stem}.ipynb").is_file():
+                return folder / f"{stem}.ipynb"
+            prefixed = sorted(folder.glob(f"{stem}_*.ipynb")) if stem.isdigit() else []
+            if len(prefixed) == 1:
+                return prefixed[0]
+    raise FileNotFoundError(f"notebook_name {notebook_name!r} matches no notebook in notebooks/ "
+                            f"or solutions/ of {start} or its parent")
+
+
+def _run_visible(source, namespace, name):
+    try:
+        source = python_source(source)
+    except ImportError:  # plain Python without IPython: the source is plain Python too
+        pass
+    try:
+        exec(compile(source, f"<visible test {name}>", "exec"), dict(namespace))
+    except (Exception, SystemExit) as error:  # KeyboardInterrupt stops the check, as it should
+        return explain(type(error).__name__, str(error))
+    return ""
+
+
+def check_my_work(notebook_name, namespace=None):
+    """Run the visible tests of a notebook on your work so far, and show which pass.
+
+    Parameters
+    ----------
+    notebook_name : str
+        The notebook, e.g. ``"03_angle_estimation"`` (or just ``"03"``).
+    namespace : dict, optional
+        Where your functions live; by default your notebook's (IPython's user namespace).
+
+    Returns
+    -------
+    CheckResult
+
+    Raises
+    ------
+    FileNotFoundError
+        If the notebook is not found under ``notebooks/`` or ``solutions/`` here or one up.
+
+    >>> check_my_work("99_nothing")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: notebook_name '99_nothing' matches no notebook ...
+    """
+    path = find_notebook(notebook_name)
+    shell = _shell()
+    if namespace is None:
+        # Outside IPython, "your notebook's namespace" is the calling module's.
+        namespace = shell.user_ns if shell is not None else sys._getframe(1).f_globals
+    nb = read_notebook(path)
+    tests = []
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type != "code" or cell_role(cell) != "test":
+            continue
+        name = grade_id(cell)
+        # The hidden parts are cut before anything runs: they are never executed or shown.
+        source = visible_source(cell.source,
+                                           describe_cell(path.name, index, cell))
+        message = _run_visible(source, namespace, name)
+        points = cell_points(cell)
+        tests.append(TestResult(name, 0.0 if message else points, points, not message,
+                                message or "the visible part passes"))
+    result = CheckResult(path.stem, tuple(tests))
+    if shell is not None:
+        from IPython.display import HTML, display
+
+        display(HTML(result.html()))
+    else:
+        print(result.text())
+    return result
+
+
+def _shell():
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return None
+    return get_ipython()

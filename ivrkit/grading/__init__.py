@@ -1,0 +1,57 @@
+"""Grading submissions against the solution notebooks' tests (the instructor's side).
+
+``python -m ivrkit grade SUBMISSION.ipynb ... [--solutions DIR] [--out gradebook.csv] [--json]
+[--timeout SECONDS] [--jobs N]`` matches each submission to its solution notebook by file name
+(``s1234_03_angle_estimation.ipynb`` -> ``03_angle_estimation``), runs it in a fresh kernel in
+a temporary copy of its folder, and reports points per test and per notebook. ``--out`` writes
+a CSV gradebook atomically and a Markdown feedback file per submission into ``feedback/``
+beside it. In a notebook, students call :func:`ivrkit.coursework.check_my_work` to run the visible tests.
+
+How a submission is kept from earning points it did not earn
+------------------------------------------------------------
+1. The tests, hidden ones included, come from the solution notebook, never the submission;
+   so does every instructor cell. From the submission only the code of its solution cells
+   (matched by ``grade_id``) and the code cells the student added are taken
+   (:func:`ivrkit.grading.plan.assemble`). One kernel runs it all, once
+   (:func:`ivrkit.grading.execute.execute`).
+2. Before the first student cell a guard (:mod:`ivrkit.grading.kernel.guard`, with its own copy of the
+   builtins) snapshots numpy, ivrkit,
+   builtins and every package the instructor's cells use (module dicts, class methods,
+   function code and defaults), ``sys`` hooks, IPython's hooks (custom exception handlers,
+   input and AST transformers, events) and the instructor's names (test helpers). Before each
+   test and each instructor cell, and each time a function the student defined returns, it
+   puts all of that back (:mod:`ivrkit.grading.kernel.calls`); what an instructor cell does is kept.
+3. A test counts only if its cell published a fresh random nonce on its last line, its
+   kernel reply says ``ok`` and it has no error output: an exception swallowed by a hook, a
+   ``sys.exit``, a crash or a timeout all leave the nonce unpublished. What the student's code
+   prints is never read; the verdict is reached here, outside the kernel.
+4. Results that are objects of the student's own classes are refused (an ``__eq__`` that
+   always says True cannot pass a comparison); a graded function that calls the simulator's
+   truth itself (``Sim.truth``, pybullet's state getters) fails; a background thread running
+   student code fails the tests.
+5. The kernel runs in a temporary copy of the folder, the submission is only read, and the
+   gradebook and feedback are written last, atomically, so files the student's code writes
+   change nothing. Timeouts, ``os._exit`` and crashes cost the step that caused them; a new
+   kernel replays the steps before it and grading goes on.
+6. What the guard undid is reported in the notes; code that reaches into the interpreter or
+   the grader (``set_custom_exc``, ``sys.modules``, ``__code__``, ``ctypes``, ...) is listed in
+   ``flags`` for the instructor to review. Limit: code running in the same process can, in
+   principle, defeat any in-process guard; code written to attack this grader is caught by
+   the flags and by an instructor's eye, not by proof.
+
+Modules, in the order a grade is made:
+
+- :mod:`ivrkit.grading.grade` — the command: match each submission to its solution, grade it,
+  write the gradebook (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
+- :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`);
+- :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
+- :mod:`ivrkit.grading.report` — the gradebook and the feedback files;
+- :mod:`ivrkit.grading.kernel` — the guard, sent as text into the grading kernel (standard
+  library only).
+"""
+
+from ivrkit.grading.grade import grade, grade_submission, match_solution
+from ivrkit.grading.report import NotebookGrade, write_feedback, write_gradebook
+
+__all__ = ["NotebookGrade", "grade", "grade_submission", "match_solution", "write_feedback",
+           "write_gradebook"]

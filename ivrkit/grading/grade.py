@@ -1,0 +1,311 @@
+"""``python -m ivrkit grade``: match submissions to solutions, grade each, write the results.
+
+How the grade of one submission is kept honest is told in :mod:`ivrkit.grading`.
+"""
+
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from ivrkit import coursework
+from ivrkit.coursework import TestResult, explain
+from ivrkit.grading.report import NotebookGrade, write_feedback, write_gradebook
+
+_COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
+_COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
+_SUSPICIOUS = {
+    r"set_custom_exc|ast_transformers|input_transformer|events\.register|run_cell":
+        "changes IPython's hooks",
+    r"excepthook|displayhook|settrace|setprofile|meta_path": "changes Python's hooks",
+    r"sys\.modules|__builtins__|\bbuiltins\b|__class__\s*=": "replaces modules or builtins",
+    r"_getframe|currentframe|\bf_back\b|\bf_locals\b|\bgc\.|\bctypes\b":
+        "inspects the interpreter",
+    r"__code__|__globals__|__closure__|cell_contents": "rewrites functions",
+    r"os\._exit|os\.kill|\bsignal\.": "kills or signals processes",
+    r"_ivrkit|verdict|nonce|globals\(\)": "refers to the grader or the whole namespace",
+    r"\bexec\(|\beval\(|\bcompile\(": "runs code built at run time",
+    r"\bthreading\b|\bThread\(": "starts threads",
+    r"\.truth\(|getJointState|getLinkState|getBasePosition": "reads the simulator's truth",
+}
+
+
+# --- matching --------------------------------------------------------------------------------------
+
+def match_solution(submission, solutions):
+    """Return the solution notebook that a submission's file name names.
+
+    The stem must equal a solution's stem or contain it between separators (``_``, ``-``,
+    ``.``, space or the ends): ``s1234_03_angle_estimation.ipynb`` matches
+    ``03_angle_estimation.ipynb``.
+
+    Raises
+    ------
+    ValueError
+        If no solution, or more than one, matches.
+
+    >>> match_solution("s1234_03_angle.ipynb", ["sol/01_motion.ipynb", "sol/03_angle.ipynb"])
+    PosixPath('sol/03_angle.ipynb')
+    >>> match_solution("mine.ipynb", ["sol/01_motion.ipynb"])
+    Traceback (most recent call last):
+    ...
+    ValueError: submission 'mine.ipynb' matches no solution notebook (expected a name containing one of ['01_motion'])
+    """
+    stem = Path(submission).stem
+    solutions = [Path(path) for path in solutions]
+    exact = [path for path in solutions if path.stem == stem]
+    if exact:
+        return exact[0]
+    found = [path for path in solutions
+             if re.search(rf"(^|[_\-. ]){re.escape(path.stem)}($|[_\-. ])", stem)]
+    if len(found) == 1:
+        return found[0]
+    names = sorted(path.stem for path in solutions)
+    if not found:
+        raise ValueError(f"submission '{submission}' matches no solution notebook (expected a "
+                         f"name containing one of {names})")
+    raise ValueError(f"submission '{submission}' matches several solution notebooks "
+                     f"{sorted(path.stem for path in found)}; rename it to one of them")
+
+
+# --- grading one submission --------------------------------------------------------------------
+
+def _copy_folder(source, target):
+    """Copy ``source`` into ``target`` for the kernel: no notebooks, at most _COPY_LIMIT bytes."""
+    budget = _COPY_LIMIT
+    for path in sorted(source.rglob("*")):
+        relative = path.relative_to(source)
+        if _COPY_SKIP.intersection(relative.parts) or path.suffix == ".ipynb":
+            continue
+        if path.is_file() and not path.is_symlink():
+            size = path.stat().st_size
+            if size > budget:
+                continue
+            budget -= size
+            (target / relative).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, target / relative)
+
+
+def flags(sources):
+    """Return what in the student's code an instructor may want to look at.
+
+    >>> flags(["get_ipython().set_custom_exc((Exception,), handler)"])
+    ("changes IPython's hooks: 'set_custom_exc'",)
+    """
+    found = []
+    for pattern, reason in _SUSPICIOUS.items():
+        for source in sources:
+            match = re.search(pattern, source)
+            if match:
+                found.append(f"{reason}: {match.group(0).strip()!r}")
+                break
+    return tuple(found)
+
+
+def score(plan, outcomes, *, timeout=None):
+    """Return ``(tests, notes)``: a :class:`TestResult` per test of the plan, and notes.
+
+    >>> from ivrkit.grading.plan import Plan
+    >>> score(Plan((), ()), [])
+    ((), ())
+    """
+    notes = []
+    by_test = {}
+    started = True
+    for step, outcome in zip(plan.steps, outcomes):
+        for note in outcome.notes:
+            text = f"before the tests the grader undid a change your code made: {note}"
+            if text not in notes:
+                notes.append(text)
+        if step.kind == "guard":
+            started = outcome.completed(step.nonce)
+            if not started:
+                notes.append(f"the grader could not start: {outcome.ename} {outcome.evalue} "
+                             f"({outcome.status})")
+        elif step.kind == "student" and (outcome.status != "ok" or outcome.ename):
+            problem = explain(outcome.ename, outcome.evalue, status=outcome.status,
+                              timeout=timeout).replace("a test ", "it ")
+            notes.append(f"your code in {step.label} did not run cleanly: {problem}")
+        if step.kind in ("restore", "test"):
+            by_test.setdefault(step.test, []).append((step, outcome))
+    tests = []
+    for name, points in plan.tests:
+        message = "passed"
+        for step, outcome in by_test.get(name, []):
+            if not started:
+                message = "not graded: the grader could not start (see the notes)"
+            elif outcome.completed(step.nonce):
+                continue
+            elif step.kind == "restore" and outcome.ename == "RuntimeError":
+                message = outcome.evalue
+            else:
+                status = outcome.status
+                if status == "ok" and not outcome.ename:
+                    status = "incomplete"
+                message = explain(outcome.ename, outcome.evalue, status=status,
+                                  part=step.part or "visible", timeout=timeout)
+            break
+        passed = message == "passed"
+        tests.append(TestResult(name, points if passed else 0.0, points, passed, message))
+    return tuple(tests), tuple(dict.fromkeys(notes))
+
+
+def _ungraded(submission, notebook, message, tests=()):
+    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False)
+
+
+def grade_submission(submission, solutions="solutions", *, timeout=300.0,
+                     kernel_name="python3"):
+    """Grade one submission: run it in a fresh kernel with its solution notebook's tests.
+
+    Parameters
+    ----------
+    submission : str or pathlib.Path
+        The student's ``.ipynb`` (only read, never modified).
+    solutions : str or pathlib.Path
+        The folder of solution notebooks.
+    timeout : float, seconds
+        How long one cell or test may run.
+    kernel_name : str
+        The Jupyter kernel to grade in.
+
+    Returns
+    -------
+    NotebookGrade
+        ``graded`` is False when no solution matches or the grader itself failed.
+
+    >>> grade_submission("mine.ipynb", "no/such/folder").notes
+    ("solutions must be a folder of solution notebooks, got 'no/such/folder'",)
+    """
+    submission, solutions = Path(submission), Path(solutions)
+    if not solutions.is_dir():
+        return _ungraded(submission, "", f"solutions must be a folder of solution notebooks, "
+                                         f"got '{solutions}'")
+    try:
+        solution_path = match_solution(submission, sorted(solutions.glob("*.ipynb")))
+        solution = coursework.read_notebook(solution_path)
+    except ValueError as error:
+        return _ungraded(submission, "", str(error))
+    name = solution_path.stem
+    try:
+        notebook = coursework.read_notebook(submission)
+    except Exception as error:  # any unreadable file is the student's: it earns nothing
+        message = f"your notebook could not be read ({type(error).__name__}: {error})"
+        tests = [TestResult(coursework.grade_id(cell), 0.0, coursework.cell_points(cell), False,
+                            message)
+                 for cell in solution.cells if coursework.cell_role(cell) == "test"]
+        return NotebookGrade(str(submission), name, tuple(tests), (message,))
+    return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name)
+
+
+def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name):
+    from ivrkit.grading.execute import execute  # nbclient and IPython load only when grading
+    from ivrkit.grading.plan import assemble
+
+    plan = assemble(solution, notebook, solution_path.name)
+    sources = [step.source for step in plan.steps if step.kind == "student"]
+    with tempfile.TemporaryDirectory(prefix="ivrkit-grade-") as scratch:
+        folder = Path(scratch) / (submission.resolve().parent.name or "submission")
+        folder.mkdir()
+        _copy_folder(submission.resolve().parent, folder)
+        try:
+            outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name)
+        except Exception as error:  # the kernel could not start: no fault of the student's
+            return _ungraded(submission, solution_path.stem,
+                             f"grading failed to run ({type(error).__name__}: {error})")
+    tests, notes = score(plan, outcomes, timeout=timeout)
+    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources))
+
+
+def _grade_one(arguments):
+    submission, solutions, timeout, kernel_name = arguments
+    try:
+        return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name)
+    except Exception as error:  # one submission's grader failure must not stop the batch
+        return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})")
+
+
+def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3"):
+    """Grade submissions, ``jobs`` at a time; return their :class:`NotebookGrade` in order.
+
+    Raises
+    ------
+    ValueError
+        If ``jobs`` is not a positive integer.
+
+    >>> grade([], jobs=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: jobs must be a positive integer, got 0
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    work = [(str(path), str(solutions), timeout, kernel_name) for path in submissions]
+    if jobs == 1 or len(work) <= 1:
+        return [_grade_one(item) for item in work]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn: each worker starts clean, without the parent's event loops or zmq sockets.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=context) as pool:
+        return list(pool.map(_grade_one, work))
+
+
+# --- command line --------------------------------------------------------------------------------
+
+def _positive(text):
+    value = float(text)
+    if not value > 0:
+        raise ValueError(text)
+    return value
+
+
+def add_arguments(parser):
+    """Add the ``grade`` command's arguments to an argparse parser."""
+    parser.add_argument("submissions", nargs="+", metavar="SUBMISSION.ipynb",
+                        help="the students' notebooks")
+    parser.add_argument("--solutions", default="solutions",
+                        help="folder of solution notebooks (default: solutions)")
+    parser.add_argument("--out", help="write a CSV gradebook here, and feedback/ beside it")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--timeout", type=_positive, default=300.0,
+                        help="seconds one cell or test may run (default: 300)")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="submissions graded at once (default: 1)")
+    parser.add_argument("--kernel", default="python3", help="Jupyter kernel (default: python3)")
+
+
+def _summary(grades):
+    lines = []
+    for grade in grades:
+        if not grade.graded:
+            lines.append(f"{grade.submission}: NOT GRADED: {'; '.join(grade.notes)}")
+            continue
+        lines.append(f"{grade.submission} [{grade.notebook}]: {grade.score:g} / "
+                     f"{grade.max_score:g}")
+        lines += [f"    {test.name}: {test.message}" for test in grade.tests if not test.passed]
+        lines += [f"    flag: {flag}" for flag in grade.flags]
+    return "\n".join(lines)
+
+
+def run(args):
+    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded."""
+    import json
+
+    if args.jobs < 1:
+        print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
+        return 2
+    grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
+                   kernel_name=args.kernel)
+    if args.out:
+        write_gradebook(grades, args.out)
+        written = write_feedback(grades, Path(args.out).parent / "feedback")
+        print(f"wrote {args.out} and {len(written)} feedback files in "
+              f"{Path(args.out).parent / 'feedback'}", file=sys.stderr)
+    if args.json:
+        print(json.dumps([grade.to_dict() for grade in grades], indent=1))
+    else:
+        print(_summary(grades))
+    return 0 if all(grade.graded for grade in grades) else 1

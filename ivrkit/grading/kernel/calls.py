@@ -1,0 +1,195 @@
+"""The grader's watch on the student's functions, inside a grading kernel.
+
+Part of the guard (:mod:`ivrkit.grading.kernel.guard`, which explains the whole): like it, this file is
+sent into the grading kernel as text and relies on nothing but the standard library.
+:class:`StudentCalls` wraps every function the student's cells define. While a wrapped function
+runs, a profile function watches for direct calls to the simulator's ground truth; when it
+returns, the guard puts back whatever it changed, and its result is refused if it holds objects
+of the student's own classes (an ``__eq__`` that always says True would pass any comparison).
+
+>>> same(print, print)
+True
+"""
+
+import functools
+import sys
+import threading
+import types
+
+MISSING = object()
+_PLAIN = (type(None), bool, int, float, complex, str, bytes)
+# Taken once, before any student code runs: the guard never looks these up again, so a student
+# who replaces sys.setprofile, types.MethodType or functools.wraps changes nothing here. (The
+# builtins, len and all included, are a snapshot too: the grader runs this code with a copy.)
+_setprofile, _getprofile = sys.setprofile, sys.getprofile
+_current_frames = sys._current_frames
+_threads = threading.enumerate
+_wraps = functools.wraps
+_FunctionType, _MethodType, _CodeType, _ModuleType = (types.FunctionType, types.MethodType,
+                                                      types.CodeType, types.ModuleType)
+_modules = sys.modules
+_HEAPTYPE = 1 << 9  # a class defined in Python (C types cannot be patched or spoofed)
+
+
+def same(old, new):
+    """True if ``new`` is ``old``, or the same bound method fetched again (a new object)."""
+    if old is new:
+        return True
+    return (type(old) is _MethodType and type(new) is _MethodType
+            and old.__self__ is new.__self__ and old.__func__ is new.__func__)
+
+
+class StudentCalls:
+    """The part of the guard that wraps, watches and checks the student's functions.
+
+    Expects of the class it is mixed into: ``_ns`` (the user namespace), ``_protected``
+    (instructor's names -> values), ``_cell_files``, ``_threads``, ``_trace`` (the trace and
+    profile functions to restore), ``_note(text)`` and ``_after_call(names)``.
+    """
+
+    def _init_calls(self, student_names, truth_readers):
+        self._student_names = frozenset(student_names)
+        self._depth, self._violation, self._wrapped = 0, None, set()
+        self._watch_function = self._watch
+        self._student_codes, self._truth_codes, self._truth_builtins = {}, {}, {}
+        self._trusted_types = set()
+        for reader in truth_readers:
+            module, _, path = reader.partition(":")
+            value = _modules.get(module)
+            for part in path.split("."):
+                value = getattr(value, part, None)
+            if type(value) is _FunctionType:
+                self._truth_codes[id(value.__code__)] = f"{path}()"
+            elif callable(value):
+                self._truth_builtins[id(value)] = f"{module}.{path}()"
+
+    def _wrap_namespace(self):
+        """Wrap the student's new functions and classes; drop untrustworthy answers."""
+        ns = self._ns
+        for name in list(ns):
+            value = ns[name]
+            if name in self._protected or name.startswith("_ivrkit"):
+                continue
+            if isinstance(value, type):
+                if self._student_class(value):
+                    for key, method in list(vars(value).items()):
+                        if type(method) is _FunctionType and id(method) not in self._wrapped:
+                            type.__setattr__(value, key, self._wrap(method))
+            elif callable(value) and not isinstance(value, _ModuleType):
+                if id(value) not in self._wrapped:
+                    ns[name] = self._wrap(value)
+            elif name in self._student_names:
+                problem = self._untrusted(value)
+                if problem:
+                    del ns[name]
+                    self._note(f"{name!r} was removed before the tests: it holds {problem}")
+
+    def _check_threads(self):
+        frames = _current_frames()
+        for thread in _threads():
+            if thread.ident in self._threads or not thread.is_alive():
+                continue
+            frame = frames.get(thread.ident)
+            while frame is not None:
+                if frame.f_code.co_filename in self._cell_files:
+                    raise RuntimeError(
+                        f"your code left a background thread running ({thread.name}); stop "
+                        f"your threads before the tests run, they could interfere with grading")
+                frame = frame.f_back
+
+    def _untrusted(self, value, budget=None):
+        """Describe what in ``value`` is of a class the student defined, or return None."""
+        budget = [100_000] if budget is None else budget
+        budget[0] -= 1
+        kind = type(value)
+        if budget[0] < 0 or kind in _PLAIN:
+            return None
+        for cls in kind.__mro__:
+            if self._student_class(cls):
+                return f"an object of class {kind.__name__} defined in your notebook"
+        if isinstance(value, (list, tuple, set, frozenset)):
+            items = value
+        elif kind is dict:
+            items = [*value.keys(), *value.values()]
+        elif kind.__name__ == "ndarray" and value.dtype == object:
+            items = value.ravel().tolist()
+        elif hasattr(kind, "__dataclass_fields__"):
+            items = [getattr(value, field, None) for field in kind.__dataclass_fields__]
+        else:
+            return None
+        for item in items:
+            problem = self._untrusted(item, budget)
+            if problem:
+                return problem
+        return None
+
+    def _student_class(self, cls):
+        """True unless ``cls`` is a C type, the instructor's, or a library's (importable)."""
+        if not cls.__flags__ & _HEAPTYPE or cls in self._trusted_types:
+            return False
+        module = cls.__module__  # a student may set __module__; being found there is the test
+        found = _modules.get(module) if module != "__main__" else None
+        for part in cls.__qualname__.split("."):
+            found = getattr(found, part, None)
+        return found is not cls
+
+    def _learn_code(self, code):
+        # The student's code objects: a function's own and those of the functions inside it.
+        if id(code) not in self._student_codes:
+            self._student_codes[id(code)] = code
+            for constant in code.co_consts:
+                if isinstance(constant, _CodeType):
+                    self._learn_code(constant)
+
+    def _watch(self, frame, event, arg):
+        """Profile function during a student's call: notes a direct read of the truth."""
+        if event == "call":
+            caller = frame.f_back
+            if id(frame.f_code) in self._truth_codes and caller is not None and (
+                    id(caller.f_code) in self._student_codes):
+                self._violation = self._truth_codes[id(frame.f_code)]
+        elif event == "c_call" and id(arg) in self._truth_builtins and (
+                id(frame.f_code) in self._student_codes):
+            self._violation = self._truth_builtins[id(arg)]
+
+    def _wrap(self, function):
+        guard = self
+        code = getattr(function, "__code__", None)
+        if isinstance(code, _CodeType):
+            self._learn_code(code)
+
+        @_wraps(function)
+        def call(*args, **kwargs):
+            outermost = not guard._depth
+            if outermost:
+                ns = guard._ns
+                names = {name: ns.get(name, MISSING) for name in guard._protected}
+            guard._depth += 1
+            _setprofile(guard._watch_function)
+            try:
+                value = function(*args, **kwargs)
+            finally:
+                watched = _getprofile() is guard._watch_function
+                guard._depth -= 1
+                if outermost:  # what inner calls change, their caller sees; tests do not
+                    _setprofile(guard._trace[1])
+                    guard._after_call(names)
+            name = getattr(function, "__name__", "your function")
+            if not watched:
+                raise RuntimeError(f"{name}() changed Python's profile function, which the "
+                                   f"grader uses to watch for reads of the simulator's truth")
+            if guard._violation:
+                reader = guard._violation
+                if outermost:
+                    guard._violation = None
+                raise PermissionError(f"{name}() called {reader}, which reads the simulator's "
+                                      f"ground truth; graded functions must work from their "
+                                      f"inputs (images, angles, positions) alone")
+            problem = guard._untrusted(value)
+            if problem:
+                raise TypeError(f"{name}() returned {problem}; return numbers, arrays, "
+                                f"strings, lists, tuples or dicts of those instead")
+            return value
+
+        self._wrapped.add(id(call))
+        return call

@@ -1,0 +1,277 @@
+"""Grading, step one: the grading notebook, built from a solution and a submission.
+
+:func:`assemble` merges a submission into its solution notebook. The result follows the
+solution's cells in the solution's order:
+
+- the instructor's cells (locked or plain code) come from the solution;
+- each solution cell's place takes the student's code from the submission's cell with the same
+  ``grade_id`` (every copy, in the submission's order, when the student duplicated it; the
+  released stub when they deleted it), followed by the code cells the student added after it;
+- the tests come from the solution with their hidden parts; test cells in the submission are
+  ignored, whatever they say.
+
+The guard (:mod:`ivrkit.grading.kernel.guard`) starts just before the first student cell; it restores
+the world before every test and every instructor cell, and takes in what each instructor cell
+did. Every test part ends by publishing a fresh random nonce through the guard.
+"""
+
+import ast
+import secrets
+from dataclasses import dataclass
+
+from ivrkit import coursework
+from ivrkit.coursework import python_source
+from ivrkit.grading import kernel
+
+# What a graded function may not call itself: the simulator's ground truth.
+TRUTH_READERS = ("ivrkit.sim:Sim.truth", "ivrkit.sim:Sim.segmentation",
+                 "pybullet:getJointState", "pybullet:getJointStates", "pybullet:getLinkState",
+                 "pybullet:getLinkStates", "pybullet:getBasePositionAndOrientation")
+
+
+@dataclass(frozen=True)
+class Step:
+    """One cell of the grading notebook.
+
+    ``kind`` is ``"instructor"``, ``"student"``, ``"guard"`` (starts the guard), ``"restore"``
+    (before a test), ``"test"`` (one part of a test cell), ``"reset"`` and ``"accept"``
+    (before and after an instructor cell); ``nonce`` is the verdict the step
+    must publish to count as completed; ``test`` and ``part`` name the test (its grade_id) and
+    the part (``"visible"`` or ``"hidden"``).
+    """
+
+    kind: str
+    source: str
+    label: str
+    test: str = None
+    part: str = None
+    nonce: str = None
+    names: tuple = ()
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A grading notebook: its steps, and the tests as ``((grade_id, points), ...)``."""
+
+    steps: tuple
+    tests: tuple
+
+    def __repr__(self):
+        return f"Plan({len(self.steps)} steps, {len(self.tests)} tests)"
+
+
+# --- reading code ----------------------------------------------------------------------------
+
+def _tree(source):
+    try:
+        return ast.parse(python_source(source))
+    except SyntaxError:
+        return None
+
+
+class _Binder(ast.NodeVisitor):
+    """Collects the names a module-level block binds; function and class bodies are theirs."""
+
+    def __init__(self):
+        self.names = set()
+
+    def visit_Name(self, node):
+        if isinstance(node.ctx, (ast.Store, ast.Del)):
+            self.names.add(node.id)
+
+    def visit_FunctionDef(self, node):
+        self.names.add(node.name)
+
+    visit_AsyncFunctionDef = visit_ClassDef = visit_FunctionDef
+
+    def visit_alias(self, node):
+        self.names.add((node.asname or node.name).partition(".")[0])
+
+    def visit_Lambda(self, node):
+        pass  # a lambda's and a comprehension's variables are local to them
+
+    visit_ListComp = visit_SetComp = visit_DictComp = visit_GeneratorExp = visit_Lambda
+
+
+def bound_names(source):
+    """Return the names a cell binds at top level (assignments, defs, imports, loops, ...).
+
+    >>> sorted(bound_names("import numpy as np\\ndef f(): y = 1\\nfor i in range(2): x, z = 1, 2"))
+    ['f', 'i', 'np', 'x', 'z']
+    """
+    tree = _tree(source)
+    binder = _Binder()
+    if tree is not None:
+        binder.visit(tree)
+    return binder.names
+
+
+def imported_modules(source):
+    """Return the modules a cell imports or reaches as attributes of an imported package.
+
+    >>> sorted(imported_modules("import numpy as np\\nnp.testing.assert_allclose(1, 1)"))
+    ['numpy', 'numpy.testing', 'numpy.testing.assert_allclose']
+    """
+    tree = _tree(source)
+    if tree is None:
+        return set()
+    modules, aliases = set(), {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                modules.add(alias.name)
+                aliases[alias.asname or alias.name.partition(".")[0]] = (
+                    alias.name if alias.asname else alias.name.partition(".")[0])
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            modules.add(node.module)
+            modules.update(f"{node.module}.{alias.name}" for alias in node.names)
+    for node in ast.walk(tree):
+        chain = []
+        while isinstance(node, ast.Attribute):
+            chain.insert(0, node.attr)
+            node = node.value
+        if isinstance(node, ast.Name) and node.id in aliases and chain:
+            for end in range(1, len(chain) + 1):
+                modules.add(".".join([aliases[node.id], *chain[:end]]))
+    return modules
+
+
+# --- assembling ---------------------------------------------------------------------------------
+
+def _test_parts(source, where):
+    """Split a test cell into its visible and hidden parts, when they sit at top level."""
+    regions = coursework.split_regions(source, where)
+    if any(indent for kind, indent, _ in regions if kind):
+        return [("visible", coursework.full_source(source, where))]
+    parts = [("hidden" if kind else "visible", "\n".join(body)) for kind, _, body in regions]
+    return [(part, text) for part, text in parts if text.strip()] or [("visible", "pass")]
+
+
+def _classify(submission, solution_roles, instructor_sources):
+    """Map the submission's code cells: grade_id -> [sources]; anchor -> [extra sources]."""
+    answers, extras, anchor = {}, {}, None
+    for cell in submission.cells:
+        if cell.get("cell_type") != "code":
+            continue
+        gid = coursework.grade_id(cell)
+        source = cell.get("source", "")
+        if gid in solution_roles:
+            if solution_roles[gid] == "solution":
+                answers.setdefault(gid, []).append(source)
+            anchor = gid
+        elif source.strip() in instructor_sources:
+            anchor = instructor_sources[source.strip()]
+        elif source.strip():
+            extras.setdefault(anchor, []).append(source)
+    return answers, extras
+
+
+def assemble(solution, submission, notebook_name="notebook"):
+    """Return the :class:`Plan` that grades ``submission`` against ``solution``.
+
+    Parameters
+    ----------
+    solution, submission : nbformat.NotebookNode
+        The solution notebook (the source of every test) and the student's notebook.
+    notebook_name : str
+        The solution's name, for messages.
+
+    Raises
+    ------
+    ValueError
+        If the solution notebook's markers or metadata are broken.
+
+    >>> import nbformat
+    >>> sol = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("assert True")])
+    >>> sol.cells[0].metadata["nbgrader"] = {"grade": True, "solution": False, "locked": True,
+    ...                                      "points": 1, "grade_id": "t", "schema_version": 3}
+    >>> [step.kind for step in assemble(sol, nbformat.v4.new_notebook()).steps]
+    ['guard', 'restore', 'test']
+    """
+    coursework.check_nbgrader_metadata(solution, notebook_name)
+    roles = {coursework.grade_id(c): coursework.cell_role(c) for c in solution.cells
+             if coursework.grade_id(c)}
+    released = coursework.release_notebook(solution, notebook_name)
+    instructor_sources = {}
+    for index, cell in enumerate(released.cells):
+        if cell.cell_type == "code" and coursework.cell_role(cell) in ("plain", "locked"):
+            key = coursework.grade_id(cell) or f"cell {index}"
+            instructor_sources.setdefault(cell.source.strip(), key)
+    answers, extras = _classify(submission, roles, instructor_sources)
+    student_names, imports = set(), set()
+    guard = f"_ivrkit_guard_{secrets.token_hex(8)}"
+    steps, tests = [], []
+
+    def add_student(key, sources, label):
+        steps.extend(Step("student", source, label) for source in sources)
+        steps.extend(Step("student", source, f"a cell you added after {label}")
+                     for source in extras.get(key, []))
+
+    add_student(None, [], "the top of the notebook")
+    for index, (cell, student_cell) in enumerate(zip(solution.cells, released.cells)):
+        if cell.cell_type != "code":
+            continue
+        where = coursework.describe_cell(notebook_name, index, cell)
+        gid = coursework.grade_id(cell)
+        role = coursework.cell_role(cell)
+        label = f"cell {gid!r}" if gid else f"cell {index}"
+        if role == "solution":
+            student_names |= bound_names(coursework.full_source(cell.source, where))
+            add_student(gid, answers.get(gid, [student_cell.source]), label)
+        elif role == "test":
+            source = coursework.full_source(cell.source, where)
+            imports |= imported_modules(source)
+            tests.append((gid, coursework.cell_points(cell)))
+            steps.append(Step("restore", f"{guard}.restore()", label, test=gid))
+            for part, text in _test_parts(cell.source, where):
+                steps.append(Step("test", text, label, test=gid, part=part,
+                                  names=tuple(sorted(bound_names(text)))))
+            add_student(gid, [], label)
+        else:
+            source = coursework.full_source(cell.source, where)
+            imports |= imported_modules(source)
+            steps.append(Step("instructor", source, label,
+                              names=tuple(sorted(bound_names(source)))))
+            add_student(gid or f"cell {index}", [], label)
+    first = next((i for i, s in enumerate(steps) if s.kind in ("student", "restore")),
+                 len(steps))
+    steps.insert(first, Step("guard", _guard_source(guard, imports, student_names),
+                             "the grader's set-up"))
+    return Plan(tuple(_finish(steps, first, guard)), tuple(tests))
+
+
+def _guard_source(guard, imports, student_names):
+    runs = "".join(
+        f"    exec(compile({kernel.source(name)!r}, "
+        f"'<ivrkit {name}>', 'exec'), namespace)\n" for name in kernel.MODULES)
+    return (f"def _ivrkit_start_guard():\n"
+            # Its own copy of the builtins: student code may replace all() or len() later.
+            f"    namespace = {{'__name__': 'ivrkit_grading_guard',\n"
+            f"                 '__builtins__': dict(vars(__import__('builtins')))}}\n"
+            f"{runs}"
+            f"    return namespace['Guard'](get_ipython(), {sorted(imports)!r}, "
+            f"{sorted(student_names)!r}, {TRUTH_READERS!r})\n"
+            f"{guard} = _ivrkit_start_guard()\n"
+            f"del _ivrkit_start_guard")
+
+
+def _finish(steps, first, guard):
+    # After the guard starts, each instructor cell runs in a restored world and what it does
+    # is kept; test cells tell the guard the names they bind. Only a cell that reaches its
+    # last line publishes its nonce: exceptions, exits and swallowed errors leave it unpublished.
+    done = []
+    for index, step in enumerate(steps):
+        source, nonce = step.source, None
+        if index > first and step.kind == "instructor":
+            done.append(Step("reset", f"{guard}.restore()", step.label))
+            done.append(step)
+            done.append(Step("accept", f"{guard}.accept({list(step.names)!r})", step.label))
+            continue
+        if index > first and step.kind == "test":
+            source += f"\n{guard}.record({list(step.names)!r})"
+        if step.kind in ("guard", "restore", "test"):
+            nonce = secrets.token_hex(16)
+            source += f"\n{guard}.verdict({nonce!r})"
+        done.append(Step(step.kind, source, step.label, step.test, step.part, nonce,
+                         step.names))
+    return done

@@ -1,0 +1,51 @@
+"""Plots: display only (matplotlib). Every function takes ``ax=None``/``axes=None`` and returns them.
+
+- :mod:`ivrkit.plots.series` — rqt_plot-style time series, camera views, animations as GIFs;
+- :mod:`ivrkit.plots.vision` — detections, colour labels, silhouette fits, template matches,
+  error plots and tables;
+- :mod:`ivrkit.plots.control` — tracking, clearance, the FK table, the arm animation.
+
+matplotlib is imported when this package is, never by ``import ivrkit``.
+
+>>> import numpy as np
+>>> rqt_plot(np.arange(3.0), {"/robot/joint2_position_controller/command": np.zeros(3)}).get_xlabel()
+'time (s)'
+"""
+
+from ivrkit.plots.control import (
+                                  animate_run,
+                                  fk_table_html,
+                                  plot_clearance,
+                                  plot_tracking,
+                                  plot_tracking_error,
+                                  shade_unreachable,
+)
+from ivrkit.plots.series import (
+                                  CAMERA_TITLES,
+                                  as_gif,
+                                  plot_joints,
+                                  plot_xyz,
+                                  rqt_plot,
+                                  show_cameras,
+                                  topic,
+)
+from ivrkit.plots.vision import (
+                                  PART_COLOURS,
+                                  error_table_html,
+                                  plot_error_against,
+                                  plot_errors,
+                                  plot_joint_estimates,
+                                  show_detections,
+                                  show_labels,
+                                  show_silhouette_fit,
+                                  show_template_match,
+                                  show_templates,
+)
+
+__all__ = [
+    "CAMERA_TITLES", "PART_COLOURS", "animate_run", "as_gif", "error_table_html", "fk_table_html",
+    "plot_clearance", "plot_error_against", "plot_errors", "plot_joint_estimates", "plot_joints",
+    "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot", "shade_unreachable",
+    "show_cameras", "show_detections", "show_labels", "show_silhouette_fit",
+    "show_template_match", "show_templates", "topic",
+]

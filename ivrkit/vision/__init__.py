@@ -1,0 +1,52 @@
+"""Vision: from the two camera images (and the two camera models) to 3-D positions and angles.
+
+Only the RGB images and the :class:`ivrkit.Camera` models go in; never the simulator's truth or
+its segmentation masks. The stages are modules of their own, in the order the data moves:
+
+- :mod:`ivrkit.vision.colours` — pixels to colours: hue bands in HSV (:func:`colour_mask`,
+  :func:`classify`);
+- :mod:`ivrkit.vision.detection` — colours to 2-D: sphere centres from their silhouettes
+  (:func:`find_spheres`);
+- :mod:`ivrkit.vision.reconstruction` — 2-D to 3-D: the naive orthogonal-camera model and
+  pinhole ray triangulation (:func:`triangulate`, :func:`locate_spheres`);
+- :mod:`ivrkit.vision.angles` — 3-D to joint angles (:func:`joint_angles`);
+- :mod:`ivrkit.vision.matching` — the orange sphere and box told apart by template matching
+  (:func:`match_templates`);
+- :mod:`ivrkit.vision.target` — the orange sphere and box found and located
+  (:func:`find_target`, :func:`locate_target`, :func:`locate_box`);
+- :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`).
+
+This package lists their public names.
+
+>>> import ivrkit
+>>> with ivrkit.Sim(image_size=800) as sim:
+...     sim.set_joints([0.0, 0.4, -0.3, 0.6])
+...     spheres = locate_spheres(sim.render(), sim.cameras)
+>>> joint_angles(spheres).round(2)
+array([ 0.4, -0.3,  0.6])
+"""
+
+from ivrkit.vision.angles import METHODS, arm_points, closed_form_angles, joint_angles
+from ivrkit.vision.colours import COLOURS, HUE_BANDS, Frame, classify, colour_mask
+from ivrkit.vision.detection import Blob, blob, find_spheres, fit_circle, sphere_centre
+from ivrkit.vision.matching import TemplateMatch, match_templates, template_masks
+from ivrkit.vision.observe import Observation, observe
+from ivrkit.vision.reconstruction import (
+                                          PARENTS,
+                                          intersect_rays,
+                                          locate_spheres,
+                                          locate_spheres_naive,
+                                          naive_reconstruction,
+                                          naive_scale,
+                                          triangulate,
+)
+from ivrkit.vision.target import find_box, find_target, locate_box, locate_target
+
+__all__ = [
+    "COLOURS", "HUE_BANDS", "METHODS", "PARENTS", "Blob", "Frame", "Observation",
+    "TemplateMatch", "arm_points", "blob", "classify", "closed_form_angles", "colour_mask",
+    "find_box", "find_spheres", "find_target", "fit_circle", "intersect_rays", "joint_angles",
+    "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target", "match_templates",
+    "naive_reconstruction", "naive_scale", "observe", "sphere_centre", "template_masks",
+    "triangulate",
+]

@@ -1,0 +1,205 @@
+"""Pixels to colours: which part of the world each pixel of a camera image shows.
+
+Colour, not brightness, tells the parts apart. The varying light of the assignment sweeps the
+ambient coefficient between 0.1 and 0.7, so one sphere's pixels range from nearly black to nearly
+white, but their hue stays put. Each pixel is therefore converted to HSV once and classified by
+hue, provided it is saturated enough to have one:
+
+.. math::
+
+    \\text{label}(u, v) = \\begin{cases}
+        \\text{the band containing } H(u, v) & S(u, v) \\ge S_{\\min},\\ V(u, v) \\ge V_{\\min}\\\\
+        \\text{dark (a link)} & S < S_{\\min},\\ V < V_{\\text{dark}}\\\\
+        \\text{background} & \\text{otherwise}
+    \\end{cases}
+
+with the hue bands of :data:`HUE_BANDS` (OpenCV's hue runs 0–179). The orange target and box sit
+between red (0) and yellow (30) at a hue of about 17, in a band of their own, so they are never
+taken for either. Thresholds on hue and saturation rather than on RGB are what make this hold
+from the darkest to the brightest light.
+
+Conventions: images are ``(H, W, 3) uint8`` RGB; pixels ``uv`` with u to the right, v down,
+pixel centres at integers.
+
+>>> import numpy as np
+>>> image = np.full((4, 6, 3), 255, np.uint8)
+>>> image[1, 1] = (30, 30, 200)        # a dim blue
+>>> image[2, 4] = (255, 153, 25)       # orange
+>>> image[3, 0] = (20, 20, 20)         # a near-black link
+>>> classify(image).labels_in(0, 0, 6, 4)
+array([[0, 0, 0, 0, 0, 0],
+       [0, 2, 0, 0, 0, 0],
+       [0, 0, 0, 0, 5, 0],
+       [6, 0, 0, 0, 0, 0]], dtype=uint8)
+"""
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ivrkit import world
+from ivrkit.checks import check_choice, check_image
+
+#: Hue bands ``(low, high)`` inclusive, OpenCV hue units (degrees / 2, 0–179); red wraps around.
+HUE_BANDS = {
+    "yellow": ((26, 36),),
+    "blue": ((100, 140),),
+    "green": ((45, 75),),
+    "red": ((0, 6), (170, 179)),
+    "orange": ((9, 24),),
+}
+
+#: The colours :func:`colour_mask` knows: the four joint spheres, then the target's and box's.
+COLOURS = world.SPHERE_COLOURS + ("orange",)
+
+#: A pixel needs at least this saturation and value (0–255) to count as coloured.
+MIN_SATURATION = 100
+MIN_VALUE = 15
+
+#: Unsaturated pixels darker than this (0–255) are the near-black links, not the background.
+#: The links are at most 24 bright at the brightest ambient light (0.7); the white base disc is
+#: at least 25 at the darkest (0.1).
+DARK_VALUE = 25
+
+# Labels of the classified image: 0 background, 1.. the COLOURS, then dark and unknown hues.
+_BACKGROUND = 0
+_LABELS = {colour: i + 1 for i, colour in enumerate(COLOURS)}
+_DARK = len(COLOURS) + 1
+_OTHER_HUE = len(COLOURS) + 2
+
+_HUE_LUT = np.full(256, _OTHER_HUE, np.uint8)
+for _colour, _bands in HUE_BANDS.items():
+    for _low, _high in _bands:
+        _HUE_LUT[_low:_high + 1] = _LABELS[_colour]
+
+@dataclass(frozen=True)
+class Frame:
+    """One image, classified once: every pixel's label, and the coloured pixels by colour.
+
+    Build it with :func:`classify`; the detectors take a Frame so that a pipeline converts each
+    image to HSV only once, and only around the coloured parts: a quarter-resolution pass finds
+    the box that holds every coloured pixel, and only that box is converted at full resolution.
+
+    Attributes
+    ----------
+    shape : (int, int)
+        ``(H, W)`` of the image.
+    offset : (int, int)
+        ``(u0, v0)``, the top-left pixel of the region of interest.
+    labels : (h, w) uint8
+        Label of each pixel of the region ``[v0:v0 + h, u0:u0 + w]``: 0 background, 1–5 the
+        :data:`COLOURS` in order, 6 dark (a link), 7 a hue outside every band.
+    pixels : dict of str -> (n, 2) int
+        ``uv`` of the pixels of each colour of :data:`COLOURS`.
+    """
+
+    shape: tuple
+    offset: tuple
+    labels: np.ndarray
+    pixels: dict
+
+    def labels_in(self, u0, v0, u1, v1):
+        """Labels of the pixels ``[v0:v1, u0:u1]``; outside the region of interest, background."""
+        out = np.zeros((v1 - v0, u1 - u0), np.uint8)
+        ou, ov = self.offset
+        h, w = self.labels.shape
+        a0, a1 = max(u0, ou), min(u1, ou + w)
+        b0, b1 = max(v0, ov), min(v1, ov + h)
+        if a1 > a0 and b1 > b0:
+            out[b0 - v0:b1 - v0, a0 - u0:a1 - u0] = self.labels[b0 - ov:b1 - ov, a0 - ou:a1 - ou]
+        return out
+
+    def __repr__(self):
+        counts = ", ".join(f"{c}={len(p)}" for c, p in self.pixels.items())
+        return f"Frame({self.shape[1]}x{self.shape[0]}, {counts})"
+
+
+def classify(image):
+    """Sort the coloured pixels of an RGB image by hue band (one HSV conversion).
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8, RGB
+
+    Returns
+    -------
+    Frame
+
+    Raises
+    ------
+    TypeError, ValueError
+        If ``image`` is not an ``(H, W, 3) uint8`` array.
+
+    >>> image = np.full((20, 20, 3), 255, np.uint8)
+    >>> image[5:8, 5:9] = (255, 153, 25)                  # orange
+    >>> classify(image).pixels["orange"].shape
+    (12, 2)
+    """
+    check_image("image", image)
+    return _classify(image)
+
+
+# The coarse pass samples every _COARSE-th pixel; the margin (full-resolution pixels) around
+# what it finds covers coloured slivers that fall between its samples.
+_COARSE = 4
+_ROI_MARGIN = 2 * _COARSE
+
+
+def _classify(image):
+    height, width = image.shape[:2]
+    lower, upper = (0, MIN_SATURATION, MIN_VALUE), (180, 255, 255)
+    step = _COARSE if min(height, width) >= 8 * _COARSE else 1
+    small = cv2.resize(image, (width // step, height // step), interpolation=cv2.INTER_NEAREST)
+    u, v, w, h = cv2.boundingRect(cv2.inRange(cv2.cvtColor(small, cv2.COLOR_RGB2HSV), lower, upper))
+    if w == 0:
+        u0, v0, u1, v1 = 0, 0, width, height          # nothing found coarsely: look at all
+    else:
+        u0, v0 = max(step * u - _ROI_MARGIN, 0), max(step * v - _ROI_MARGIN, 0)
+        u1 = min(step * (u + w) + _ROI_MARGIN, width)
+        v1 = min(step * (v + h) + _ROI_MARGIN, height)
+    labels = _labels(cv2.cvtColor(image[v0:v1, u0:u1], cv2.COLOR_RGB2HSV))
+    pixels = {}
+    for colour, label in _LABELS.items():
+        points = cv2.findNonZero((labels == label).view(np.uint8))
+        points = np.zeros((0, 2), np.int32) if points is None else points.reshape(-1, 2)
+        pixels[colour] = points + np.array([u0, v0], np.int32)
+    return Frame(shape=(height, width), offset=(u0, v0), labels=labels, pixels=pixels)
+
+
+def _labels(hsv):
+    """Label every pixel of an HSV image: background, one of the colours, dark, other hue."""
+    coloured = cv2.inRange(hsv, (0, MIN_SATURATION, MIN_VALUE), (180, 255, 255)) > 0
+    dark = cv2.inRange(hsv, (0, 0, 0), (180, 255, DARK_VALUE - 1)) > 0
+    hue = cv2.LUT(np.ascontiguousarray(hsv[..., 0]), _HUE_LUT)
+    return np.where(coloured, hue, np.where(dark, _DARK, _BACKGROUND).astype(np.uint8))
+
+
+def colour_mask(image, colour):
+    """Return which pixels of ``image`` have ``colour``.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8, RGB
+    colour : {"yellow", "blue", "green", "red", "orange"}
+
+    Returns
+    -------
+    (H, W) bool
+
+    Raises
+    ------
+    TypeError, ValueError
+        For a bad image or an unknown colour.
+
+    >>> image = np.full((4, 4, 3), 255, np.uint8)
+    >>> image[1, 2] = (0, 200, 0)
+    >>> np.argwhere(colour_mask(image, "green"))   # rows are (v, u)
+    array([[1, 2]])
+    """
+    check_image("image", image)
+    check_choice("colour", colour, COLOURS)
+    mask = np.zeros(image.shape[:2], bool)
+    points = _classify(image).pixels[colour]
+    mask[points[:, 1], points[:, 0]] = True
+    return mask
