@@ -17,8 +17,8 @@ import pytest
 from ivrkit import coursework, grading
 from ivrkit.__main__ import main
 
-ROOT = Path(__file__).resolve().parents[1]
-FIXTURES = Path(__file__).resolve().parent / "fixtures"
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "tests" / "fixtures"
 TOY_SOLUTIONS = FIXTURES / "solutions"
 REAL_SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
 TIMEOUT = 3.0

@@ -9,8 +9,8 @@ import pytest
 from ivrkit import coursework
 from ivrkit.__main__ import main
 
-ROOT = Path(__file__).resolve().parents[1]
-TOY = Path(__file__).resolve().parent / "fixtures" / "solutions" / "01_toy.ipynb"
+ROOT = Path(__file__).resolve().parents[2]
+TOY = ROOT / "tests" / "fixtures" / "solutions" / "01_toy.ipynb"
 REAL_SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
 
 

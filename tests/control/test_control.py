@@ -160,26 +160,6 @@ def test_joint_velocity_refuses_bad_input():
                                kp=-1, kd=1, damping=0.1)
 
 
-# --- geometry: the box and the arm -------------------------------------------------------------
-
-def test_part_clearances_match_dense_sampling():
-    rng = np.random.default_rng(7)
-    q = random_q(rng, 30)
-    spheres = kinematics.joint_positions(q)
-    box = rng.uniform([-3, -3, 3], [3, 3, 8], size=(30, 3))
-    gaps = clearance.part_clearances(spheres, box)
-    s = np.linspace(0, 1, 2001)[:, None, None]
-    for i, (a, b) in enumerate((("yellow", "blue"), ("blue", "green"), ("green", "red"))):
-        samples = spheres[a] + s * (spheres[b] - spheres[a])
-        dense = np.min([clearance.box_distance(p, box) for p in samples], axis=0)
-        np.testing.assert_allclose(gaps[f"link{i + 1}"], dense - world.LINK_RADII[i], atol=1e-5)
-    for name in world.SPHERE_COLOURS:
-        np.testing.assert_allclose(
-            gaps[name], clearance.box_distance(spheres[name], box) - world.SPHERE_RADII[name])
-    np.testing.assert_allclose(clearance.arm_clearance(spheres, box),
-                               np.min(list(gaps.values()), axis=0))
-
-
 def test_keep_out_pushes_a_near_target_out_and_leaves_a_far_one():
     rng = np.random.default_rng(8)
     box = np.array([2.0, 2.2, 7.0])
@@ -192,14 +172,11 @@ def test_keep_out_pushes_a_near_target_out_and_leaves_a_far_one():
             assert abs(clearance.box_distance(moved, box) - 1.7) < 1e-9
 
 
-def test_geometry_refuses_bad_input():
-    with pytest.raises(ValueError, match=r"box must hold 1 or 2 centres, got 3"):
-        clearance.box_distance(np.zeros((2, 3)), np.zeros((3, 3)))
-    with pytest.raises(ValueError, match=r"spheres must have .* missing \['red'\]"):
-        clearance.arm_clearance({"yellow": np.zeros(3), "blue": np.zeros(3),
-                                 "green": np.zeros(3)}, np.zeros(3))
+def test_nullspace_task_refuses_bad_input():
     with pytest.raises(ValueError, match=r"softness must be > 0, got 0"):
         control.avoidance_velocity(np.zeros(4), np.zeros(3), softness=0)
+    with pytest.raises(ValueError, match=r"q must have shape \(4,\), got \(2, 4\)"):
+        control.avoidance_velocity(np.zeros((2, 4)), np.zeros(3))
 
 
 # --- estimates: gating what vision says -------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Display helpers: rqt-style plots and the joint-slider viewer draw what they are given."""
+"""Plots: rqt-style series draw what they are given, labelled with the original topic names."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,6 @@ import pytest
 import ivrkit
 from ivrkit import plots
 from ivrkit.recorder import record_motion
-from ivrkit.widgets import joint_viewer
 
 
 def test_rqt_plot_labels_series_with_topic_names():
@@ -32,16 +31,3 @@ def test_plot_joints_and_plot_xyz_draw_one_axes_per_series():
 def test_unknown_topic_kind_is_refused():
     with pytest.raises(ValueError, match=r"kind must be one of .* got 'joint'"):
         plots.topic("joint", 2)
-
-
-def test_viewer_sliders_move_the_arm_and_rerender():
-    with ivrkit.Sim(image_size=64) as sim:
-        viewer = joint_viewer(sim)
-        assert [s.description for s in viewer.sliders] == ["q1", "q2", "q3", "q4"]
-        assert viewer.sliders[1].max == pytest.approx(np.pi / 2)
-        before = [image.value for image in viewer.images]
-        viewer.sliders[2].value = -1.2
-        np.testing.assert_allclose(sim.truth().joints, [0, 0, -1.2, 0])
-        after = [image.value for image in viewer.images]
-        assert before[1] != after[1], "camera 2 sees joint 3 move, its image must change"
-        assert bytes(after[0]).startswith(b"\x89PNG")

@@ -17,7 +17,7 @@ from ivrkit import bench
 from ivrkit.bench import accuracy as bench_accuracy
 from ivrkit.bench import speed as bench_speed
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _available(name):
