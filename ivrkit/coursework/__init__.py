@@ -4,7 +4,9 @@
 - :mod:`ivrkit.coursework.release` — solution notebooks to student notebooks
   (``python -m ivrkit release``);
 - :mod:`ivrkit.coursework.refresh` — the outputs nbval checks (``python -m ivrkit refresh``);
-- :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`.
+- :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`;
+- :mod:`ivrkit.coursework.stages` — the student's earlier stages reused by later notebooks
+  (:func:`student_stage`).
 
 This package lists their public names.
 
@@ -38,11 +40,12 @@ from ivrkit.coursework.release import (
                                      release_notebook,
                                      released_text,
 )
+from ivrkit.coursework.stages import Stage, find_student_notebook, student_stage
 from ivrkit.coursework.student import CheckResult, TestResult, check_my_work, explain, find_notebook
 
-__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult",
+__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult", "Stage",
            "TestResult", "cell_points", "cell_role", "check_my_work", "check_nbgrader_metadata",
-           "describe_cell", "explain", "find_notebook", "full_source", "grade_id",
+           "describe_cell", "explain", "find_notebook", "find_student_notebook", "full_source", "grade_id",
            "nbgrader_metadata", "notebook_text", "python_source", "read_notebook", "release",
-           "release_notebook", "released_text", "split_regions", "student_source",
+           "release_notebook", "released_text", "split_regions", "student_source", "student_stage",
            "visible_source"]
