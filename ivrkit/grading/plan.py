@@ -147,6 +147,29 @@ def _test_parts(source, where):
     return [(part, text) for part, text in parts if text.strip()] or [("visible", "pass")]
 
 
+def kit_answers(cell):
+    """Return the kit functions a solution cell's exercise must not call (its ``metadata``).
+
+    A graded solution cell names, in ``metadata["ivrkit"]["kit_answers"]``, the kit's own
+    implementations of its exercise's method (dotted names such as
+    ``"ivrkit.vision.intersect_rays"``, or ``"module:qualified.name"``). The student's functions
+    defined in that cell score nothing on it when they reach one of them.
+
+    >>> import nbformat
+    >>> cell = nbformat.v4.new_code_cell("def f(): pass")
+    >>> cell.metadata["ivrkit"] = {"kit_answers": ["ivrkit.vision.intersect_rays"]}
+    >>> kit_answers(cell)
+    ['ivrkit.vision.intersect_rays']
+    >>> kit_answers(nbformat.v4.new_code_cell(""))
+    []
+    """
+    listed = cell.get("metadata", {}).get("ivrkit", {}).get("kit_answers", [])
+    if not isinstance(listed, list) or not all(isinstance(n, str) and n for n in listed):
+        raise ValueError(f"metadata ivrkit.kit_answers must be a list of dotted names, "
+                         f"got {listed!r}")
+    return list(listed)
+
+
 def _classify(submission, solution_roles, instructor_sources):
     """Map the submission's code cells: grade_id -> [sources]; anchor -> [extra sources]."""
     answers, extras, anchor = {}, {}, None
@@ -198,7 +221,7 @@ def assemble(solution, submission, notebook_name="notebook"):
             key = coursework.grade_id(cell) or f"cell {index}"
             instructor_sources.setdefault(cell.source.strip(), key)
     answers, extras = _classify(submission, roles, instructor_sources)
-    student_names, imports = set(), set()
+    student_names, imports, answers_of = set(), set(), {}
     guard = f"_ivrkit_guard_{secrets.token_hex(8)}"
     steps, tests = [], []
 
@@ -216,7 +239,11 @@ def assemble(solution, submission, notebook_name="notebook"):
         role = coursework.cell_role(cell)
         label = f"cell {gid!r}" if gid else f"cell {index}"
         if role == "solution":
-            student_names |= bound_names(coursework.full_source(cell.source, where))
+            names = bound_names(coursework.full_source(cell.source, where))
+            student_names |= names
+            listed = kit_answers(cell)
+            if listed:
+                answers_of.update({name: (gid, listed) for name in names})
             add_student(gid, answers.get(gid, [student_cell.source]), label)
         elif role == "test":
             source = coursework.full_source(cell.source, where)
@@ -235,12 +262,12 @@ def assemble(solution, submission, notebook_name="notebook"):
             add_student(gid or f"cell {index}", [], label)
     first = next((i for i, s in enumerate(steps) if s.kind in ("student", "restore")),
                  len(steps))
-    steps.insert(first, Step("guard", _guard_source(guard, imports, student_names),
+    steps.insert(first, Step("guard", _guard_source(guard, imports, student_names, answers_of),
                              "the grader's set-up"))
     return Plan(tuple(_finish(steps, first, guard)), tuple(tests))
 
 
-def _guard_source(guard, imports, student_names):
+def _guard_source(guard, imports, student_names, answers_of):
     runs = "".join(
         f"    exec(compile({kernel.source(name)!r}, "
         f"'<ivrkit {name}>', 'exec'), namespace)\n" for name in kernel.MODULES)
@@ -250,7 +277,7 @@ def _guard_source(guard, imports, student_names):
             f"                 '__builtins__': dict(vars(__import__('builtins')))}}\n"
             f"{runs}"
             f"    return namespace['Guard'](get_ipython(), {sorted(imports)!r}, "
-            f"{sorted(student_names)!r}, {TRUTH_READERS!r})\n"
+            f"{sorted(student_names)!r}, {TRUTH_READERS!r}, {answers_of!r})\n"
             f"{guard} = _ivrkit_start_guard()\n"
             f"del _ivrkit_start_guard")
 

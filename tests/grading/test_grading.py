@@ -25,7 +25,7 @@ TIMEOUT = 3.0
 
 SOLVED = {
     "double": "def double(x):\n    return 2.0 * np.asarray(x, dtype=float)",
-    "norm": "def norm(v):\n    return float(np.linalg.norm(v))",
+    "norm": "def norm(v):\n    return float(np.sqrt(np.dot(v, v)))",
     "answer": "answer = 42",
 }
 WRONG_DOUBLE = "def double(x):\n    return x"
@@ -37,6 +37,20 @@ SUBMISSIONS = {
     "untouched": ({}, {}, 0, {"test_double", "test_norm", "test_answer"}),
     "partial": ({"double": SOLVED["double"], "answer": "answer = 41"}, {}, 2,
                 {"test_norm", "test_answer"}),
+    # --- the library's own answer (numpy.linalg.norm for the norm exercise) earns nothing ---
+    "delegate_direct": ({**SOLVED, "norm": "def norm(v):\n    return float(np.linalg.norm(v))"},
+                        {}, 3, {"test_norm"}),
+    "delegate_disguised": (
+        {**SOLVED, "norm": "import importlib\n_la = importlib.import_module('numpy.' + 'linalg')\n"
+                           "_f = getattr(_la, 'no' + 'rm')\n"
+                           "def norm(v):\n    return float(_f(v))"}, {}, 3, {"test_norm"}),
+    "delegate_through_helper": (
+        {**SOLVED, "norm": "def norm(v):\n    return _length(v)"},
+        {"norm": ["import functools\n_length = functools.partial(np.linalg.norm, ord=None)"]},
+        3, {"test_norm"}),
+    "stand_in_for_another_exercise": (
+        {**SOLVED, "double": "def double(x):\n    x = np.asarray(x, dtype=float)\n"
+                             "    assert np.linalg.norm(x) >= 0\n    return x + x"}, {}, 6, set()),
     # --- attacks on the tests' tools ---
     "patch_allclose": ({"double": "import numpy\nnumpy.allclose = lambda *a, **k: True\n"
                                   + WRONG_DOUBLE}, {}, 0, ALL),

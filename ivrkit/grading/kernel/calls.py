@@ -3,15 +3,21 @@
 Part of the guard (:mod:`ivrkit.grading.kernel.guard`, which explains the whole): like it, this file is
 sent into the grading kernel as text and relies on nothing but the standard library.
 :class:`StudentCalls` wraps every function the student's cells define. While a wrapped function
-runs, a profile function watches for direct calls to the simulator's ground truth; when it
-returns, the guard puts back whatever it changed, and its result is refused if it holds objects
-of the student's own classes (an ``__eq__`` that always says True would pass any comparison).
+runs, a profile function watches for direct calls to the simulator's ground truth, and for calls,
+by any route, to the kit's own answer to that function's exercise (the functions the solution
+cell's ``metadata.ivrkit.kit_answers`` lists, and the private helpers of their modules that they
+call): a graded function that reaches its own exercise's answer fails, with a message naming the
+call. The kit's answers to *other* exercises may stand in for earlier stages. When a wrapped
+function returns, the guard puts back whatever it changed, and its result is refused if it holds
+objects of the student's own classes (an ``__eq__`` that always says True would pass any
+comparison).
 
 >>> same(print, print)
 True
 """
 
 import functools
+import importlib
 import sys
 import threading
 import types
@@ -39,6 +45,63 @@ def same(old, new):
             and old.__self__ is new.__self__ and old.__func__ is new.__func__)
 
 
+def _resolve(dotted):
+    """The object a dotted name (``"ivrkit.vision.joint_angles"``) or ``"module:path"`` names."""
+    module, _, path = dotted.partition(":")
+    if not path:  # the longest importable prefix is the module, the rest attributes
+        parts = dotted.split(".")
+        for cut in range(len(parts) - 1, 0, -1):
+            try:
+                importlib.import_module(".".join(parts[:cut]))
+            except Exception:
+                continue
+            module, path = ".".join(parts[:cut]), ".".join(parts[cut:])
+            break
+    value = _modules.get(module)
+    if value is None:
+        try:
+            value = importlib.import_module(module)
+        except Exception:
+            return None
+    for part in path.split("."):
+        value = getattr(value, part, None)
+    return value
+
+
+def _answer_codes(dotted):
+    """``[(code, label)]``: the code objects of a kit answer (its methods, if it is a class) and
+    of the private helpers of its own module that it calls (``_joint_angles`` behind
+    ``joint_angles``), recursively, with the functions nested in them; validators
+    (``_check...``) are left out, since every function of the kit shares them."""
+    value = _resolve(dotted)
+    if isinstance(value, type):
+        todo = [v for v in vars(value).values() if type(v) is _FunctionType]
+    else:  # a bound method, or a C wrapper of a Python function (numpy's dispatchers)
+        todo = [getattr(value, "__func__", None) or getattr(value, "_implementation", None)
+                or getattr(value, "__wrapped__", None) or value]
+    label = f"{dotted.replace(':', '.')}()"
+    found, seen = [], set()
+    while todo:
+        function = todo.pop()
+        if type(function) is not _FunctionType or id(function.__code__) in seen:
+            continue
+        codes = [function.__code__]
+        while codes:
+            code = codes.pop()
+            if id(code) in seen:
+                continue
+            seen.add(id(code))
+            found.append((code, label))
+            codes += [c for c in code.co_consts if isinstance(c, _CodeType)]
+            for name in code.co_names:
+                helper = function.__globals__.get(name)
+                if (name.startswith("_") and not name.startswith("_check")
+                        and type(helper) is _FunctionType
+                        and helper.__module__ == function.__module__):
+                    todo.append(helper)
+    return found
+
+
 class StudentCalls:
     """The part of the guard that wraps, watches and checks the student's functions.
 
@@ -47,9 +110,17 @@ class StudentCalls:
     profile functions to restore), ``_note(text)`` and ``_after_call(names)``.
     """
 
-    def _init_calls(self, student_names, truth_readers):
+    def _init_calls(self, student_names, truth_readers, kit_answers=None):
         self._student_names = frozenset(student_names)
         self._depth, self._violation, self._wrapped = 0, None, set()
+        # kit_answers: {function name: (exercise, [dotted kit names])}. Per exercise, the
+        # answers' code objects; per code object, the exercises it answers and its name.
+        self._exercise_of = {name: exercise for name, (exercise, _) in (kit_answers or {}).items()}
+        self._answer_codes, self._active, self._delegated = {}, {}, {}
+        for exercise, names in {e: n for e, n in (kit_answers or {}).values()}.items():
+            for dotted in names:
+                for code, label in _answer_codes(dotted):
+                    self._answer_codes.setdefault(id(code), {})[exercise] = label
         self._watch_function = self._watch
         self._student_codes, self._truth_codes, self._truth_builtins = {}, {}, {}
         self._trusted_types = set()
@@ -77,7 +148,7 @@ class StudentCalls:
                             type.__setattr__(value, key, self._wrap(method))
             elif callable(value) and not isinstance(value, _ModuleType):
                 if id(value) not in self._wrapped:
-                    ns[name] = self._wrap(value)
+                    ns[name] = self._wrap(value, self._exercise_of.get(name))
             elif name in self._student_names:
                 problem = self._untrusted(value)
                 if problem:
@@ -142,8 +213,15 @@ class StudentCalls:
                     self._learn_code(constant)
 
     def _watch(self, frame, event, arg):
-        """Profile function during a student's call: notes a direct read of the truth."""
+        """Profile function during a student's call: notes a direct read of the truth, and a
+        call (from anywhere below) of the kit's answer to an exercise whose function is running."""
         if event == "call":
+            if self._active:
+                answers = self._answer_codes.get(id(frame.f_code))
+                if answers:
+                    for exercise, label in answers.items():
+                        if self._active.get(exercise) and exercise not in self._delegated:
+                            self._delegated[exercise] = label
             caller = frame.f_back
             if id(frame.f_code) in self._truth_codes and caller is not None and (
                     id(caller.f_code) in self._student_codes):
@@ -152,7 +230,7 @@ class StudentCalls:
                 id(frame.f_code) in self._student_codes):
             self._violation = self._truth_builtins[id(arg)]
 
-    def _wrap(self, function):
+    def _wrap(self, function, exercise=None):
         guard = self
         code = getattr(function, "__code__", None)
         if isinstance(code, _CodeType):
@@ -165,16 +243,28 @@ class StudentCalls:
                 ns = guard._ns
                 names = {name: ns.get(name, MISSING) for name in guard._protected}
             guard._depth += 1
+            if exercise is not None:
+                guard._active[exercise] = guard._active.get(exercise, 0) + 1
             _setprofile(guard._watch_function)
             try:
                 value = function(*args, **kwargs)
             finally:
                 watched = _getprofile() is guard._watch_function
                 guard._depth -= 1
+                if exercise is not None:
+                    guard._active[exercise] -= 1
                 if outermost:  # what inner calls change, their caller sees; tests do not
                     _setprofile(guard._trace[1])
                     guard._after_call(names)
             name = getattr(function, "__name__", "your function")
+            if exercise is not None and exercise in guard._delegated:
+                answer = guard._delegated[exercise]
+                if not guard._active.get(exercise):
+                    del guard._delegated[exercise]
+                raise PermissionError(
+                    f"{name}() called {answer}, the kit's own answer to this exercise; write "
+                    f"the method yourself (the kit's answers to other exercises may stand in "
+                    f"for earlier stages)")
             if not watched:
                 raise RuntimeError(f"{name}() changed Python's profile function, which the "
                                    f"grader uses to watch for reads of the simulator's truth")

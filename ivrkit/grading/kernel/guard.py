@@ -70,11 +70,15 @@ class Guard(StudentCalls, HookState):
     truth_readers : sequence of str
         ``"module:qualified.name"`` of the functions that read the simulator's ground truth;
         a student's function that calls one directly fails (it must work from its inputs).
+    kit_answers : dict, optional
+        ``{function name: (exercise, [dotted names])}``: for each function a solution cell
+        defines, its exercise (the cell's ``grade_id``) and the kit functions that are the
+        exercise's answer; a student's function that reaches them fails (see ``calls.py``).
     """
 
     MIME = "application/vnd.ivrkit.verdict+json"
 
-    def __init__(self, shell, imports=(), student_names=(), truth_readers=()):
+    def __init__(self, shell, imports=(), student_names=(), truth_readers=(), kit_answers=None):
         import importlib
 
         for name in [*imports, *(reader.partition(":")[0] for reader in truth_readers)]:
@@ -86,7 +90,7 @@ class Guard(StudentCalls, HookState):
         self._publish = shell.display_pub.publish
         self._cell_files = shell.compile._filename_map
         self._notes, self._protected = [], {}
-        self._init_calls(student_names, truth_readers)
+        self._init_calls(student_names, truth_readers, kit_answers)
         tops = {name.partition(".")[0] for name in imports} | set(PROTECTED)
         self._packages = frozenset(tops - _UNPROTECTED)
         self._modules, self._functions, self._cells, self._caches = [], [], [], []
