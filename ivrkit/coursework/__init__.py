@@ -15,37 +15,19 @@ This package lists their public names.
 'x = 1\\n# YOUR CODE HERE\\nraise NotImplementedError()'
 """
 
-from ivrkit.coursework.cells import (
-                                     CODE_STUB,
-                                     HIDDEN,
-                                     MARKDOWN_STUB,
-                                     SOLUTION,
-                                     cell_points,
-                                     cell_role,
-                                     check_nbgrader_metadata,
-                                     describe_cell,
-                                     full_source,
-                                     grade_id,
-                                     nbgrader_metadata,
-                                     python_source,
-                                     split_regions,
-                                     student_source,
-                                     visible_source,
-)
-from ivrkit.coursework.release import (
-                                     ReleaseResult,
-                                     notebook_text,
-                                     read_notebook,
-                                     release,
-                                     release_notebook,
-                                     released_text,
-)
+from ivrkit.coursework.cells import (CODE_STUB, HIDDEN, MARKDOWN_STUB, SOLUTION, cell_points,
+                                     cell_role, check_nbgrader_metadata, describe_cell,
+                                     full_source, grade_id, nbgrader_metadata, python_source,
+                                     split_regions, student_source, visible_source)
+from ivrkit.coursework.release import (ReleaseResult, notebook_text, read_notebook, release,
+                                       release_notebook, released_text)
 from ivrkit.coursework.stages import Stage, find_student_notebook, student_stage
-from ivrkit.coursework.student import CheckResult, TestResult, check_my_work, explain, find_notebook
+from ivrkit.coursework.student import (CheckResult, TestResult, check_my_work, explain,
+                                       find_notebook)
 
-__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult", "Stage",
-           "TestResult", "cell_points", "cell_role", "check_my_work", "check_nbgrader_metadata",
-           "describe_cell", "explain", "find_notebook", "find_student_notebook", "full_source", "grade_id",
-           "nbgrader_metadata", "notebook_text", "python_source", "read_notebook", "release",
-           "release_notebook", "released_text", "split_regions", "student_source", "student_stage",
-           "visible_source"]
+__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult",
+           "Stage", "TestResult", "cell_points", "cell_role", "check_my_work",
+           "check_nbgrader_metadata", "describe_cell", "explain", "find_notebook",
+           "find_student_notebook", "full_source", "grade_id", "nbgrader_metadata",
+           "notebook_text", "python_source", "read_notebook", "release", "release_notebook",
+           "released_text", "split_regions", "student_source", "student_stage", "visible_source"]

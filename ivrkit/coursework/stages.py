@@ -91,14 +91,20 @@ def find_student_notebook(notebook, folder=None):
     folder = Path.cwd() if folder is None else Path(folder)
     places = [folder] + sorted(p for p in folder.parent.glob("*") if p.is_dir() and p != folder)
     for place in places:
-        found = sorted(path for path in place.glob("*.ipynb") if _names(path.stem, stem))
+        found = sorted(path for path in place.glob("*.ipynb") if names_notebook(path.stem, stem))
         if found:
             return found[0]
     return None
 
 
-def _names(file_stem, stem):
-    """Whether a file called ``file_stem`` is notebook ``stem``, possibly behind an id prefix."""
+def names_notebook(file_stem, stem):
+    """Whether a file called ``file_stem`` is notebook ``stem``, possibly behind an id prefix.
+
+    >>> names_notebook("s1234_02_reconstruction", "02_reconstruction")
+    True
+    >>> names_notebook("x02_reconstruction", "02_reconstruction")
+    False
+    """
     if file_stem == stem:
         return True
     return file_stem.endswith(stem) and file_stem[-len(stem) - 1] in _SEPARATORS

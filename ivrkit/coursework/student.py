@@ -6,6 +6,7 @@ student's words) are shared with the grader (:mod:`ivrkit.grading`). Nothing her
 until a function that displays is called.
 """
 
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 from ivrkit.coursework.cells import (cell_points, cell_role, describe_cell, grade_id, python_source,
                                      visible_source)
 from ivrkit.coursework.release import read_notebook
+from ivrkit.coursework.stages import names_notebook
 
 HIDDEN_NOTE = ("These are the visible tests only. Hidden tests are run when your work is graded, "
                "so passing all of these does not guarantee full marks.")
@@ -120,33 +122,80 @@ class CheckResult:
         return f"CheckResult({self.notebook!r}: {self.passed}/{len(self.tests)} visible tests pass)"
 
 
-def find_notebook(notebook_name, start=None):
-    """Return the path of ``notebooks/<name>.ipynb`` (or ``solutions/``) near folder ``start``.
+def find_notebook(notebook_name, start=None, *, running=None):
+    """Return the path of the notebook ``notebook_name``: the one running, or one near ``start``.
 
-    Looks in ``start/notebooks``, ``start/solutions``, then the same under ``start``'s parent;
-    ``notebook_name`` may omit ``.ipynb`` or be just the number (``"03"``).
+    Looked for, in this order: the notebook this kernel runs (``running``, as JupyterLab, VS Code
+    and nbclient tell it), if it is that notebook; ``<name>.ipynb`` or ``<id>_<name>.ipynb`` in
+    ``start`` (the notebook's own folder: an nbgrader course, the student kit, a Colab upload);
+    then ``notebooks/`` and ``solutions/`` of ``start`` and of its parent (this repository).
+
+    Parameters
+    ----------
+    notebook_name : str
+        ``"03_angle_estimation"``, with or without ``.ipynb``, or just its number (``"03"``).
+    start : str or Path, optional
+        The working directory by default.
+    running : str or Path, optional
+        The path of the notebook this kernel runs, where known.
+
+    Returns
+    -------
+    Path
 
     Raises
     ------
     FileNotFoundError
-        If no such notebook is found.
+        If no such notebook is found; the message says where it looked and what to do.
 
-    >>> find_notebook("99_nothing", start="/")
+    >>> find_notebook("99_nothing", start="/")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    FileNotFoundError: notebook_name '99_nothing' matches no notebook in notebooks/ or solutions/ of / or its parent
+    FileNotFoundError: check_my_work could not find notebook '99_nothing': ...
     """
     start = Path.cwd() if start is None else Path(start)
     stem = str(notebook_name).removesuffix(".ipynb")
+    if running is not None and Path(running).is_file() and _is(Path(running).stem, stem):
+        return Path(running)
+    here = sorted(path for path in start.glob("*.ipynb") if _is(path.stem, stem))
+    if here:
+        return here[0]
     for base in (start, start.parent):
         for folder in (base / "notebooks", base / "solutions"):
-            if (folder / f"{stem}.ipynb").is_file():
-                return folder / f"{stem}.ipynb"
-            prefixed = sorted(folder.glob(f"{stem}_*.ipynb")) if stem.isdigit() else []
-            if len(prefixed) == 1:
-                return prefixed[0]
-    raise FileNotFoundError(f"notebook_name {notebook_name!r} matches no notebook in notebooks/ "
-                            f"or solutions/ of {start} or its parent")
+            found = sorted(path for path in folder.glob("*.ipynb") if _is(path.stem, stem))
+            if found:
+                return found[0]
+    raise FileNotFoundError(
+        f"check_my_work could not find notebook {notebook_name!r}: it looked for the notebook "
+        f"this kernel runs ({running or 'not known here'}), for {stem}.ipynb or "
+        f"<your id>_{stem}.ipynb in {start}, and in notebooks/ or solutions/ there and one "
+        f"folder up. Save the notebook in the folder it runs in (on Colab, upload the .ipynb "
+        f"to the Files pane), or pass its path: check_my_work({stem!r}, path=\"...\")")
+
+
+def _is(file_stem, stem):
+    """Whether a file called ``file_stem`` is notebook ``stem`` (``"03"`` names ``03_*``)."""
+    if stem.isdigit():
+        return file_stem.startswith(f"{stem}_") or f"_{stem}_" in file_stem
+    return names_notebook(file_stem, stem)
+
+
+def running_notebook(namespace=None):
+    """Return the path of the notebook this kernel runs, where the front end says it, or None.
+
+    JupyterLab and Jupyter Notebook 7 (``jupyter_server`` 2) give it as ``JPY_SESSION_NAME`` in
+    the kernel's environment (and IPython as ``__session__``), VS Code as
+    ``__vsc_ipynb_file__`` in the namespace; plain Python and nbclient say nothing.
+
+    >>> running_notebook({"__vsc_ipynb_file__": "/home/me/03_angle_estimation.ipynb"})
+    PosixPath('/home/me/03_angle_estimation.ipynb')
+    """
+    namespace = namespace or {}
+    for value in (namespace.get("__vsc_ipynb_file__"), namespace.get("__session__"),
+                  os.environ.get("JPY_SESSION_NAME")):
+        if isinstance(value, str) and value.endswith(".ipynb"):
+            return Path(value)
+    return None
 
 
 def _run_visible(source, namespace, name):
@@ -161,7 +210,7 @@ def _run_visible(source, namespace, name):
     return ""
 
 
-def check_my_work(notebook_name, namespace=None):
+def check_my_work(notebook_name, namespace=None, *, path=None):
     """Run the visible tests of a notebook on your work so far, and show which pass.
 
     Parameters
@@ -170,6 +219,8 @@ def check_my_work(notebook_name, namespace=None):
         The notebook, e.g. ``"03_angle_estimation"`` (or just ``"03"``).
     namespace : dict, optional
         Where your functions live; by default your notebook's (IPython's user namespace).
+    path : str or Path, optional
+        The notebook file, where it cannot be found (see :func:`find_notebook`).
 
     Returns
     -------
@@ -178,18 +229,23 @@ def check_my_work(notebook_name, namespace=None):
     Raises
     ------
     FileNotFoundError
-        If the notebook is not found under ``notebooks/`` or ``solutions/`` here or one up.
+        If the notebook is not found; the message says where it looked.
 
     >>> check_my_work("99_nothing")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    FileNotFoundError: notebook_name '99_nothing' matches no notebook ...
+    FileNotFoundError: check_my_work could not find notebook '99_nothing': ...
     """
-    path = find_notebook(notebook_name)
     shell = _shell()
     if namespace is None:
         # Outside IPython, "your notebook's namespace" is the calling module's.
         namespace = shell.user_ns if shell is not None else sys._getframe(1).f_globals
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"path must be a notebook file, got {str(path)!r}")
+    else:
+        path = find_notebook(notebook_name, running=running_notebook(namespace))
     nb = read_notebook(path)
     tests = []
     for index, cell in enumerate(nb.cells):

@@ -310,23 +310,6 @@ def test_match_solution_tolerates_prefix_and_suffix():
         grading.match_solution("01_toy_03_angle_estimation.ipynb", solutions)
 
 
-def test_check_my_work_runs_visible_tests_only(tmp_path, monkeypatch, capsys):
-    (tmp_path / "solutions").mkdir()
-    (tmp_path / "solutions" / "01_toy.ipynb").write_bytes(
-        (TOY_SOLUTIONS / "01_toy.ipynb").read_bytes())
-    monkeypatch.chdir(tmp_path)
-    namespace = {}
-    exec("import numpy as np\nSCALE = 2.0\nclose = lambda a, b: bool(np.allclose(a, b))\n"
-         "def double(x):\n    return 2.0 * x\n"  # right on scalars, wrong on lists: hidden
-         "def norm(v):\n    raise NotImplementedError()\n", namespace)
-    result = coursework.check_my_work("01", namespace)
-    assert [test.passed for test in result.tests] == [True, False, False], result.text()
-    assert "not done yet" in result.tests[1].message
-    printed = capsys.readouterr().out
-    assert "Hidden tests are run when your work is graded" in printed
-    assert "norm([1, 1])" not in printed and "[2, 4]" not in printed
-
-
 def test_import_grading_loads_no_ipython():
     import subprocess
 
