@@ -211,6 +211,10 @@ def add_arguments(parser):
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 and name the student notebooks that are "
                              "out of date")
+    parser.add_argument("--student-kit", metavar="DIR",
+                        help="also write what students get into DIR: the notebooks, ivrkit's "
+                             "wheel, environment.txt and a student README (no solutions)")
+    parser.add_argument("--course", default="IVR", help="the course's name, for the kit's README")
 
 
 def run(args):
@@ -238,5 +242,15 @@ def run(args):
         print(f"wrote {path}")
     for path in result.orphaned:
         print(f"warning: {path} has no solution notebook in {args.solutions}", file=sys.stderr)
+    if getattr(args, "student_kit", None):
+        from ivrkit.coursework.kit import write_student_kit  # builds a wheel: only when asked
+
+        try:
+            files = write_student_kit([*result.written, *result.unchanged], args.student_kit,
+                                      course=args.course)
+        except (OSError, RuntimeError, ValueError) as error:
+            print(f"ivrkit release: --student-kit: {error}", file=sys.stderr)
+            return 1
+        print(f"wrote the student kit in {args.student_kit}: {len(files)} files")
     print(f"{len(result.written)} written, {len(result.unchanged)} already up to date")
     return 0

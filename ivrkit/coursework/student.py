@@ -11,6 +11,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ivrkit.coursework.answers import AnswerWatch
 from ivrkit.coursework.cells import (cell_points, cell_role, describe_cell, grade_id, python_source,
                                      visible_source)
 from ivrkit.coursework.release import read_notebook
@@ -90,6 +91,7 @@ class CheckResult:
 
     notebook: str
     tests: tuple
+    warnings: tuple = ()
 
     @property
     def passed(self):
@@ -103,6 +105,7 @@ class CheckResult:
         for test in self.tests:
             verdict = "pass" if test.passed else f"FAIL  {test.message}"
             lines.append(f"  {test.name:<{width}}  {test.max_points:>4g} pts  {verdict}")
+        lines += ["", *(f"WARNING: {warning}" for warning in self.warnings)]
         return "\n".join(lines + ["", HIDDEN_NOTE])
 
     def html(self):
@@ -114,9 +117,12 @@ class CheckResult:
             f"<td style='color:{'green' if test.passed else '#b00'}'>"
             f"{'pass' if test.passed else 'fail: ' + escape(test.message)}</td></tr>"
             for test in self.tests)
+        warnings = "".join(f"<p style='color:#b00'><b>Warning:</b> {escape(w)}</p>"
+                           for w in self.warnings)
         return (f"<p><b>Visible tests of {escape(self.notebook)}: {self.passed} of "
                 f"{len(self.tests)} pass</b></p><table><tr><th>test</th><th>points</th>"
-                f"<th>result</th></tr>{rows}</table><p><i>{escape(HIDDEN_NOTE)}</i></p>")
+                f"<th>result</th></tr>{rows}</table>{warnings}"
+                f"<p><i>{escape(HIDDEN_NOTE)}</i></p>")
 
     def __repr__(self):
         return f"CheckResult({self.notebook!r}: {self.passed}/{len(self.tests)} visible tests pass)"
@@ -248,18 +254,18 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
         path = find_notebook(notebook_name, running=running_notebook(namespace))
     nb = read_notebook(path)
     tests = []
-    for index, cell in enumerate(nb.cells):
-        if cell.cell_type != "code" or cell_role(cell) != "test":
-            continue
-        name = grade_id(cell)
-        # The hidden parts are cut before anything runs: they are never executed or shown.
-        source = visible_source(cell.source,
-                                           describe_cell(path.name, index, cell))
-        message = _run_visible(source, namespace, name)
-        points = cell_points(cell)
-        tests.append(TestResult(name, 0.0 if message else points, points, not message,
-                                message or "the visible part passes"))
-    result = CheckResult(path.stem, tuple(tests))
+    with AnswerWatch(nb, namespace) as watch:  # warns of calls of the kit's own answers
+        for index, cell in enumerate(nb.cells):
+            if cell.cell_type != "code" or cell_role(cell) != "test":
+                continue
+            name = grade_id(cell)
+            # The hidden parts are cut before anything runs: they are never executed or shown.
+            source = visible_source(cell.source, describe_cell(path.name, index, cell))
+            message = _run_visible(source, namespace, name)
+            points = cell_points(cell)
+            tests.append(TestResult(name, 0.0 if message else points, points, not message,
+                                    message or "the visible part passes"))
+    result = CheckResult(path.stem, tuple(tests), tuple(watch.warnings))
     if shell is not None:
         from IPython.display import HTML, display
 

@@ -11,7 +11,8 @@ from pathlib import Path
 
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
-from ivrkit.grading.report import NotebookGrade, write_feedback, write_gradebook
+from ivrkit.grading.manual import apply_marks, manual_answers, read_marks
+from ivrkit.grading.report import NotebookGrade, _atomic_write, write_feedback, write_gradebook
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
 _COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
@@ -195,7 +196,8 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
         tests = [TestResult(coursework.grade_id(cell), 0.0, coursework.cell_points(cell), False,
                             message)
                  for cell in solution.cells if coursework.cell_role(cell) == "test"]
-        return NotebookGrade(str(submission), name, tuple(tests), (message,))
+        return NotebookGrade(str(submission), name, tuple(tests), (message,),
+                             answers=manual_answers(solution))
     return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name)
 
 
@@ -215,7 +217,8 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
             return _ungraded(submission, solution_path.stem,
                              f"grading failed to run ({type(error).__name__}: {error})")
     tests, notes = score(plan, outcomes, timeout=timeout)
-    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources))
+    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources),
+                         answers=manual_answers(solution))
 
 
 def _grade_one(arguments):
@@ -275,6 +278,30 @@ def add_arguments(parser):
     parser.add_argument("--jobs", type=int, default=1,
                         help="submissions graded at once (default: 1)")
     parser.add_argument("--kernel", default="python3", help="Jupyter kernel (default: python3)")
+    parser.add_argument("--similarity", type=float, default=0.7, metavar="SHARE",
+                        help="flag pairs sharing at least this share of their code, 0..1, in "
+                             "similarity.md beside the gradebook (default: 0.7)")
+    parser.add_argument("--manual", metavar="MARKS.csv",
+                        help="merge the written answers' marks (columns student, notebook, "
+                             "grade_id, points, comment)")
+
+
+def write_similarity(grades, solutions, folder, *, threshold=0.7):
+    """Write ``folder/similarity.md`` for the graded submissions; return a line saying what.
+
+    Without copydetect (an instructors' package) nothing is written and the line says so.
+    """
+    from ivrkit.grading.similarity import report_text, similarity_report
+
+    pairs = [(grade.submission, Path(solutions) / f"{grade.notebook}.ipynb") for grade in grades
+             if grade.graded and grade.notebook]
+    try:
+        matches = similarity_report(pairs, threshold=threshold)
+    except ImportError as error:
+        return f"no similarity report: {error}"
+    path = Path(folder) / "similarity.md"
+    _atomic_write(path, report_text(matches, threshold=threshold))
+    return f"wrote {path}: {len(matches)} pairs to review"
 
 
 def _summary(grades):
@@ -297,13 +324,31 @@ def run(args):
     if args.jobs < 1:
         print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
         return 2
+    if args.manual:  # a broken marks file is told before hours of grading, not after
+        try:
+            read_marks(args.manual)
+        except (OSError, ValueError) as error:
+            print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
+            return 2
     grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
                    kernel_name=args.kernel)
+    if args.manual:
+        try:
+            grades = apply_marks(grades, args.manual)
+        except ValueError as error:  # keep the grading; write no gradebook half-marked
+            kept = Path(args.out or "grades.csv").with_suffix(".unmarked.json")
+            _atomic_write(kept, json.dumps([g.to_dict() for g in grades], indent=1))
+            print(f"ivrkit grade: --manual: {error}\nThe grades are kept in {kept}; fix the "
+                  f"marks file and merge them with: python -m ivrkit grade --merge {kept} "
+                  f"--manual {args.manual} --out {args.out or 'grades.csv'}", file=sys.stderr)
+            return 2
     if args.out:
         write_gradebook(grades, args.out)
         written = write_feedback(grades, Path(args.out).parent / "feedback")
         print(f"wrote {args.out} and {len(written)} feedback files in "
               f"{Path(args.out).parent / 'feedback'}", file=sys.stderr)
+        print(write_similarity(grades, args.solutions, Path(args.out).parent,
+                               threshold=args.similarity), file=sys.stderr)
     if args.json:
         print(json.dumps([grade.to_dict() for grade in grades], indent=1))
     else:

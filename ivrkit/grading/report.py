@@ -12,13 +12,19 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ivrkit.coursework import TestResult  # noqa: F401 (the examples below use it)
+from ivrkit.coursework import TestResult
+from ivrkit.grading.manual import ManualMark, student_of
 
 
 @dataclass(frozen=True)
 class NotebookGrade:
-    """One submission's grade: its tests' results, plus ``notes`` for the student about what
-    happened while grading and ``flags`` for the instructor to review."""
+    """One submission's grade: its tests' results and its written answers' marks, plus
+    ``notes`` for the student about what happened while grading and ``flags`` for the
+    instructor to review.
+
+    ``score``/``max_score`` count the auto-graded tests; ``manual_score`` the written answers
+    marked so far (:mod:`ivrkit.grading.manual`), ``total`` both.
+    """
 
     submission: str
     notebook: str
@@ -26,22 +32,67 @@ class NotebookGrade:
     notes: tuple = ()
     flags: tuple = ()
     graded: bool = True
+    answers: tuple = ()
+
+    @property
+    def student(self):
+        """The student, from the submission's file or folder name."""
+        return student_of(self.submission, self.notebook)
 
     @property
     def score(self):
-        """Points earned, summed over the tests."""
+        """Points earned, summed over the auto-graded tests."""
         return float(sum(test.points for test in self.tests))
 
     @property
     def max_score(self):
-        """Points available, summed over the tests."""
+        """Points available in the auto-graded tests."""
         return float(sum(test.max_points for test in self.tests))
 
+    @property
+    def manual_score(self):
+        """Points of the written answers marked so far."""
+        return float(sum(answer.points for answer in self.answers if not answer.pending))
+
+    @property
+    def manual_max(self):
+        """Points available in the written answers."""
+        return float(sum(answer.max_points for answer in self.answers))
+
+    @property
+    def pending(self):
+        """How many written answers are not marked yet."""
+        return sum(answer.pending for answer in self.answers)
+
+    @property
+    def total(self):
+        """Auto-graded and marked points together."""
+        return self.score + self.manual_score
+
+    @property
+    def total_max(self):
+        """All the notebook's points."""
+        return self.max_score + self.manual_max
+
     def to_dict(self):
-        """Return the grade as the JSON object ``--json`` prints."""
-        return {"submission": self.submission, "notebook": self.notebook, "score": self.score,
+        """Return the grade as the JSON object ``--json`` prints (:meth:`from_dict` reads it)."""
+        return {"submission": self.submission, "notebook": self.notebook,
+                "student": self.student, "graded": self.graded, "score": self.score,
                 "max_score": self.max_score, "tests": [test.to_dict() for test in self.tests],
+                "answers": [answer.to_dict() for answer in self.answers],
+                "manual_score": self.manual_score, "manual_max": self.manual_max,
+                "total": self.total, "total_max": self.total_max,
                 "notes": list(self.notes), "flags": list(self.flags)}
+
+    @classmethod
+    def from_dict(cls, data):
+        """The grade that :meth:`to_dict` printed (for merging per-job JSON)."""
+        tests = tuple(TestResult(str(t["name"]), float(t["points"]), float(t["max_points"]),
+                                 bool(t["passed"]), str(t["message"])) for t in data["tests"])
+        return cls(str(data["submission"]), str(data["notebook"]), tests,
+                   tuple(data.get("notes", ())), tuple(data.get("flags", ())),
+                   bool(data.get("graded", True)),
+                   tuple(ManualMark.from_dict(a) for a in data.get("answers", ())))
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -64,36 +115,48 @@ def _atomic_write(path, text):
 
 
 def gradebook_columns(grades):
-    """Return the gradebook's test columns, ``"notebook:grade_id"``, in notebook then cell order.
+    """Return the gradebook's test and written-answer columns, ``"notebook:grade_id"``, in
+    notebook then cell order (tests first).
 
-    >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("test_a", 1, 1, True, ""),))
+    >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("test_a", 1, 1, True, ""),),
+    ...                       answers=(ManualMark("answer_b", 2.0),))
     >>> gradebook_columns([grade])
-    ['01_x:test_a']
+    ['01_x:test_a', '01_x:answer_b']
     """
     columns = {}
     for grade in sorted(grades, key=lambda grade: grade.notebook):
-        for test in grade.tests:
-            columns.setdefault(f"{grade.notebook}:{test.name}", None)
+        for item in (*grade.tests, *grade.answers):
+            columns.setdefault(f"{grade.notebook}:{item.name}", None)
     return list(columns)
 
 
-def gradebook_text(grades):
-    """Return the CSV gradebook: a row a submission, a column a test, then the totals.
+#: The totals at the end of each gradebook row.
+TOTALS = ("score", "max_score", "manual_score", "manual_max", "pending", "total", "total_max")
 
-    >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),))
+
+def gradebook_text(grades):
+    """Return the CSV gradebook: a row a submission, a column a test or written answer, then
+    the totals: auto-graded (``score``), written answers marked (``manual_score``, ``pending``
+    still to mark) and both (``total``).
+
+    >>> grade = NotebookGrade("s1_01_x.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),),
+    ...                       answers=(ManualMark("answer_b", 2.0),))
     >>> print(gradebook_text([grade]).strip())
-    submission,notebook,01_x:test_a,score,max_score
-    s1.ipynb,01_x,1,1,2
+    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max
+    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["submission", "notebook", *columns, "score", "max_score"])
+    writer.writerow(["submission", "student", "notebook", *columns, *TOTALS])
     for grade in grades:
         points = {f"{grade.notebook}:{test.name}": f"{test.points:g}" for test in grade.tests}
-        writer.writerow([grade.submission, grade.notebook,
-                         *(points.get(column, "") for column in columns),
-                         f"{grade.score:g}", f"{grade.max_score:g}"])
+        points |= {f"{grade.notebook}:{answer.name}":
+                   "pending" if answer.pending else f"{answer.points:g}"
+                   for answer in grade.answers}
+        totals = [f"{getattr(grade, name):g}" for name in TOTALS]
+        writer.writerow([grade.submission, grade.student, grade.notebook,
+                         *(points.get(column, "") for column in columns), *totals])
     return out.getvalue()
 
 
@@ -109,14 +172,26 @@ def feedback_text(grade):
     >>> print(feedback_text(grade).splitlines()[0])
     # Feedback on 01_x
     """
+    score = f"Score: **{grade.score:g} / {grade.max_score:g}** points"
+    if grade.answers:
+        waiting = f", {grade.pending} not marked yet" if grade.pending else ""
+        score += (f" from the tests; written answers **{grade.manual_score:g} / "
+                  f"{grade.manual_max:g}**{waiting}; total **{grade.total:g} / "
+                  f"{grade.total_max:g}**")
     lines = [f"# Feedback on {grade.notebook or 'your notebook'}", "",
-             f"Submission: `{grade.submission}`", "",
-             f"Score: **{grade.score:g} / {grade.max_score:g}** points", ""]
+             f"Submission: `{grade.submission}`", "", score, ""]
     if grade.tests:
         lines += ["| test | points | result |", "|---|---|---|"]
         for test in grade.tests:
             result = "passed" if test.passed else test.message.replace("|", "\\|")
             lines.append(f"| `{test.name}` | {test.points:g} / {test.max_points:g} | {result} |")
+        lines.append("")
+    if grade.answers:
+        lines += ["## Written answers", "", "| answer | points | comment |", "|---|---|---|"]
+        for answer in grade.answers:
+            got = "not marked yet" if answer.pending else f"{answer.points:g}"
+            comment = answer.comment.replace("|", "\\|").replace("\n", " ")
+            lines.append(f"| `{answer.name}` | {got} / {answer.max_points:g} | {comment} |")
         lines.append("")
     failed = [test for test in grade.tests if not test.passed]
     if failed:

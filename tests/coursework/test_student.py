@@ -78,3 +78,18 @@ def test_an_explicit_path_is_used(tmp_path, capsys):
     assert [test.passed for test in result.tests] == [True, False, False], result.text()
     with pytest.raises(FileNotFoundError, match="path must be a notebook file"):
         coursework.check_my_work("01_toy", namespace, path=tmp_path / "none.ipynb")
+
+
+def test_a_call_of_the_kits_own_answer_is_warned_of(tmp_path):
+    """The toy's norm exercise names numpy.linalg.norm as the library's answer."""
+    namespace = {}
+    exec(STUDENT.replace("raise NotImplementedError()", "return float(np.linalg.norm(v))"),
+         namespace)
+    result = coursework.check_my_work("01_toy", namespace, path=TOY)
+    assert result.warnings == ("norm() calls numpy.linalg.norm(), the kit's own answer to its "
+                               "exercise: it will score 0 there when graded",), result.warnings
+    assert "WARNING: norm() calls numpy.linalg.norm()" in result.text()
+    honest = {}
+    exec(STUDENT.replace("raise NotImplementedError()", "return float(np.sqrt(np.dot(v, v)))"),
+         honest)
+    assert coursework.check_my_work("01_toy", honest, path=TOY).warnings == ()

@@ -1,0 +1,163 @@
+"""The student kit: exactly what an instructor hands out, and nothing of the answers.
+
+``python -m ivrkit release solutions notebooks --student-kit DIR`` writes ``DIR`` with
+
+- ``notebooks/``: the student notebooks (as the release step writes them: no solution, no
+  hidden test, no output);
+- ``wheels/ivrkit-<version>-py3-none-any.whl``: the kit itself, built from this checkout (ivrkit
+  is not on a package index), holding the package and its data, never ``solutions/`` or tests;
+- ``environment.txt``: the same pinned requirements as the repository's, installing ivrkit
+  from that wheel instead of from the checkout;
+- ``README.md``: for students: install, open, check your work, submit.
+
+Nothing else is copied: no ``solutions/``, no grading data, no tests.
+"""
+
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+
+STUDENT_README = """# {course}: the coursework kit
+
+## Install (once)
+
+You need Python 3.11, 3.12 or 3.13. In a terminal, in this folder:
+
+```bash
+python3 -m venv .venv
+source .venv/bin/activate          # Windows: .venv\\Scripts\\activate
+pip install -r environment.txt
+python -m ivrkit doctor            # checks that everything works; ends with a one-line verdict
+```
+
+## Open the notebooks
+
+```bash
+jupyter lab notebooks/
+```
+
+Work through them in order: {notebooks}. Each says at the top what you write, how it is
+marked and which of the report's figures your code makes. Fill in every cell that says
+`YOUR CODE HERE` (code) or `YOUR ANSWER HERE` (written answers). Later notebooks use the
+functions you wrote in earlier ones, when those sit beside them in `notebooks/`.
+
+## Check your work
+
+The last cell of each notebook, `check_my_work("NN_name")`, runs the visible tests on your code
+and shows which pass. Hidden tests run when your work is graded, so passing the visible ones does
+not guarantee full marks. If it cannot find your notebook (for example on Colab), give it the
+path: `check_my_work("NN_name", path="NN_name.ipynb")`.
+
+## Submit
+
+Save each notebook (File ▸ Save) and hand in the `.ipynb` files, named as they are or with your
+student id in front: `s1234567_03_angle_estimation.ipynb`. Don't rename functions or delete cells:
+the grader finds your answers by their cells.
+"""
+
+
+def project_root():
+    """Return the folder of the checkout ivrkit runs from (with ``pyproject.toml``), or None."""
+    here = Path(__file__).resolve().parents[2]
+    return here if (here / "pyproject.toml").is_file() else None
+
+
+def build_wheel(destination, *, root=None):
+    """Build ivrkit's wheel into ``destination``; return its path.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no checkout to build from (ivrkit installed from a wheel itself).
+    RuntimeError
+        If the build fails (with pip's message).
+    """
+    root = project_root() if root is None else Path(root)
+    if root is None or not (root / "pyproject.toml").is_file():
+        raise FileNotFoundError("the student kit builds ivrkit's wheel from a checkout of the "
+                                "kit, but ivrkit was not installed from one; run the command "
+                                "in the repository (pip install -e .)")
+    destination = Path(destination)
+    destination.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ivrkit-wheel-") as scratch:
+        # A copy of only what the package needs, so nothing else of the checkout can leak in.
+        source = Path(scratch) / "src"
+        source.mkdir()
+        for name in ("pyproject.toml", "README.md"):
+            shutil.copy2(root / name, source / name)
+        shutil.copytree(root / "ivrkit", source / "ivrkit",
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
+                                 "-w", str(Path(scratch) / "out"), str(source)],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"building ivrkit's wheel failed:\n{result.stderr[-3000:]}")
+        built = sorted((Path(scratch) / "out").glob("ivrkit-*.whl"))
+        target = destination / built[0].name
+        shutil.copy2(built[0], target)
+    return target
+
+
+def student_requirements(requirements, wheel):
+    """The repository's requirements with ivrkit installed from ``wheel`` (a relative path).
+
+    >>> print(student_requirements("numpy==2.4.6\\n-e .\\n", "wheels/ivrkit-0.1.0-py3-none-any.whl"))
+    numpy==2.4.6
+    ./wheels/ivrkit-0.1.0-py3-none-any.whl
+    <BLANKLINE>
+    """
+    lines = []
+    for line in requirements.splitlines():
+        if re.fullmatch(r"\s*-e\s+\.\s*", line):
+            line = f"./{wheel}"
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def write_student_kit(notebooks, kit, *, course="IVR", root=None):
+    """Write the student kit into folder ``kit`` (which must not exist yet or be empty).
+
+    Parameters
+    ----------
+    notebooks : str or Path, or sequence of them
+        The student notebooks as the release step just wrote them: their folder, or the files.
+    kit : str or Path
+        Where to write the kit.
+    course : str
+        The course's name, for the README's title.
+    root : str or Path, optional
+        The checkout to build ivrkit's wheel from (this one by default).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    FileExistsError
+        If ``kit`` holds files already (nothing is overwritten).
+    """
+    kit = Path(kit)
+    if kit.exists() and any(kit.iterdir()):
+        raise FileExistsError(f"kit must be a new or empty folder, got '{kit}' with files in it")
+    root = project_root() if root is None else Path(root)
+    if isinstance(notebooks, (str, Path)):
+        released = sorted(Path(notebooks).glob("*.ipynb"))
+    else:
+        released = sorted(Path(path) for path in notebooks)
+    (kit / "notebooks").mkdir(parents=True)
+    for path in released:
+        shutil.copy2(path, kit / "notebooks" / path.name)
+    wheel = build_wheel(kit / "wheels", root=root)
+    requirements = (root / "environment.txt").read_text(encoding="utf-8")
+    (kit / "environment.txt").write_text(
+        student_requirements(requirements, wheel.relative_to(kit).as_posix()), encoding="utf-8")
+    names = ", ".join(path.stem for path in released)
+    (kit / "README.md").write_text(STUDENT_README.format(course=course, notebooks=names),
+                                   encoding="utf-8")
+    return sorted(path for path in kit.rglob("*") if path.is_file())
