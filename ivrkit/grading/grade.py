@@ -12,7 +12,8 @@ from pathlib import Path
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
 from ivrkit.grading.manual import apply_marks, manual_answers, read_marks
-from ivrkit.grading.report import NotebookGrade, _atomic_write, write_feedback, write_gradebook
+from ivrkit.grading.report import (NotebookGrade, _atomic_write, write_feedback, write_gradebook,
+                                   write_students)
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
 _COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
@@ -152,6 +153,11 @@ def score(plan, outcomes, *, timeout=None):
     return tuple(tests), tuple(dict.fromkeys(notes))
 
 
+def is_option(solution):
+    """Whether a solution notebook is one of the options (``metadata.ivrkit.option``)."""
+    return bool(solution.metadata.get("ivrkit", {}).get("option", False))
+
+
 def _ungraded(submission, notebook, message, tests=()):
     return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False)
 
@@ -197,7 +203,7 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
                             message)
                  for cell in solution.cells if coursework.cell_role(cell) == "test"]
         return NotebookGrade(str(submission), name, tuple(tests), (message,),
-                             answers=manual_answers(solution))
+                             answers=manual_answers(solution), option=is_option(solution))
     return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name)
 
 
@@ -218,7 +224,7 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
                              f"grading failed to run ({type(error).__name__}: {error})")
     tests, notes = score(plan, outcomes, timeout=timeout)
     return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources),
-                         answers=manual_answers(solution))
+                         answers=manual_answers(solution), option=is_option(solution))
 
 
 def _grade_one(arguments):
@@ -344,6 +350,7 @@ def run(args):
             return 2
     if args.out:
         write_gradebook(grades, args.out)
+        write_students(grades, Path(args.out).parent / "students.csv")
         written = write_feedback(grades, Path(args.out).parent / "feedback")
         print(f"wrote {args.out} and {len(written)} feedback files in "
               f"{Path(args.out).parent / 'feedback'}", file=sys.stderr)

@@ -23,7 +23,9 @@ class NotebookGrade:
     instructor to review.
 
     ``score``/``max_score`` count the auto-graded tests; ``manual_score`` the written answers
-    marked so far (:mod:`ivrkit.grading.manual`), ``total`` both.
+    marked so far (:mod:`ivrkit.grading.manual`), ``total`` both. ``option`` is True for a
+    notebook that is one of the options (its solution's metadata says ``"ivrkit": {"option":
+    true}``): a student's course total counts the best of their options (:func:`students_text`).
     """
 
     submission: str
@@ -33,6 +35,7 @@ class NotebookGrade:
     flags: tuple = ()
     graded: bool = True
     answers: tuple = ()
+    option: bool = False
 
     @property
     def student(self):
@@ -81,7 +84,7 @@ class NotebookGrade:
                 "max_score": self.max_score, "tests": [test.to_dict() for test in self.tests],
                 "answers": [answer.to_dict() for answer in self.answers],
                 "manual_score": self.manual_score, "manual_max": self.manual_max,
-                "total": self.total, "total_max": self.total_max,
+                "total": self.total, "total_max": self.total_max, "option": self.option,
                 "notes": list(self.notes), "flags": list(self.flags)}
 
     @classmethod
@@ -92,7 +95,8 @@ class NotebookGrade:
         return cls(str(data["submission"]), str(data["notebook"]), tests,
                    tuple(data.get("notes", ())), tuple(data.get("flags", ())),
                    bool(data.get("graded", True)),
-                   tuple(ManualMark.from_dict(a) for a in data.get("answers", ())))
+                   tuple(ManualMark.from_dict(a) for a in data.get("answers", ())),
+                   bool(data.get("option", False)))
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -158,6 +162,54 @@ def gradebook_text(grades):
         writer.writerow([grade.submission, grade.student, grade.notebook,
                          *(points.get(column, "") for column in columns), *totals])
     return out.getvalue()
+
+
+def students_text(grades):
+    """Return the course totals as CSV: a row a student, every notebook's total, then the
+    required notebooks' sum, the best option and the course total.
+
+    The course counts every required notebook and the best one of the options, as the original
+    assignment did ("perform ONE of"): a student who did two options keeps the better.
+
+    >>> def nb(student, notebook, points, option=False):
+    ...     test = TestResult("t", points, 10.0, points == 10, "")
+    ...     return NotebookGrade(f"{student}_{notebook}.ipynb", notebook, (test,), option=option)
+    >>> grades = [nb("s1", "01_a", 8), nb("s1", "07_x", 4, True), nb("s1", "08_y", 9, True)]
+    >>> print(students_text(grades).strip())
+    student,01_a,07_x,08_y,required,required_max,best_option,option_points,option_max,total,total_max,pending
+    s1,8,4,9,8,10,08_y,9,10,17,20,0
+    """
+    notebooks = sorted({grade.notebook for grade in grades if grade.graded})
+    options = {grade.notebook for grade in grades if grade.option}
+    maxima = {}
+    for grade in grades:
+        maxima[grade.notebook] = max(maxima.get(grade.notebook, 0.0), grade.total_max)
+    by_student = {}
+    for grade in grades:
+        if grade.graded:
+            by_student.setdefault(grade.student, {})[grade.notebook] = grade
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["student", *notebooks, "required", "required_max", "best_option",
+                     "option_points", "option_max", "total", "total_max", "pending"])
+    required = [name for name in notebooks if name not in options]
+    required_max = sum(maxima[name] for name in required)
+    option_max = max((maxima[name] for name in options), default=0.0)
+    for student, mine in sorted(by_student.items()):
+        done = sum(mine[name].total for name in required if name in mine)
+        tried = [(mine[name].total, name) for name in sorted(options) if name in mine]
+        best_points, best = max(tried, default=(0.0, ""))
+        pending = sum(grade.pending for grade in mine.values())
+        writer.writerow([student, *(f"{mine[n].total:g}" if n in mine else "" for n in notebooks),
+                         f"{done:g}", f"{required_max:g}", best, f"{best_points:g}",
+                         f"{option_max:g}", f"{done + best_points:g}",
+                         f"{required_max + option_max:g}", pending])
+    return out.getvalue()
+
+
+def write_students(grades, path):
+    """Write the course totals (:func:`students_text`) to ``path`` atomically."""
+    _atomic_write(path, students_text(grades))
 
 
 def write_gradebook(grades, path):

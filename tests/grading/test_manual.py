@@ -88,3 +88,22 @@ def test_grade_command_merges_marks_into_the_gradebook(tmp_path, capsys):
             row["total_max"]) == ("s7", "2", "6", "8", "8"), row
     feedback = (out.parent / "feedback" / "s7_01_toy.md").read_text()
     assert "well argued" in feedback
+    student = next(csv.DictReader((out.parent / "students.csv").open()))
+    assert (student["student"], student["01_toy"], student["total"]) == ("s7", "8", "8"), student
+
+
+def test_the_course_total_counts_the_best_option():
+    def grade(student, notebook, points, option=False):
+        test = Result("t", points, 10.0, points == 10.0, "")
+        return NotebookGrade(f"{student}_{notebook}.ipynb", notebook, (test,), option=option)
+
+    from ivrkit.grading.report import students_text
+
+    grades = [grade("s1", "01_a", 10.0), grade("s1", "07_x", 3.0, True),
+              grade("s1", "08_y", 7.0, True), grade("s2", "01_a", 5.0),
+              grade("s2", "09_z", 10.0, True)]
+    rows = {row["student"]: row for row in csv.DictReader(io.StringIO(students_text(grades)))}
+    assert (rows["s1"]["best_option"], rows["s1"]["total"], rows["s1"]["total_max"]) == (
+        "08_y", "17", "20")
+    assert (rows["s2"]["best_option"], rows["s2"]["total"], rows["s2"]["07_x"]) == (
+        "09_z", "15", "")
