@@ -186,7 +186,9 @@ class Camera:
         aspect = self.width / self.height
         # pybullet's CPU renderer draws the ideal pinhole image half a pixel to the right and half
         # a pixel up (it samples pixel corners, not centres, and flips rows). Shifting the frustum
-        # by that half pixel makes its images agree with project() (measured: < 0.1 px).
+        # by that half pixel makes its images agree with project(): rendered spheres are centred
+        # where project() draws their outlines to within 0.21 px, with no offset left above
+        # 0.01 px on average (tests/test_camera.py; the README's "Pixels" convention).
         shift_u, shift_v = 1 / self.width, 1 / self.height
         projection = np.array([
             [f / aspect, 0, shift_u, 0],

@@ -55,28 +55,133 @@ def test_points_behind_the_camera_project_to_nan():
     assert np.all(np.isnan(cam.project([30.0, 0.0, 5.5])))
 
 
-def test_projection_agrees_with_the_renderer_within_one_pixel(rng):
-    """Every unoccluded sphere's pixel centroid lies within 1 px of its projected centre."""
-    checked = 0
+#: What the README's "Pixels" convention states, at 800 px: the centroid of a fully visible
+#: sphere's rendered pixels against Camera.project of its centre, and against the centre of the
+#: outline Camera.project predicts for it; (median, max) in pixels, each at most this. Measured
+#: with this test's method over 300 random configurations at random times (1281 spheres): median
+#: 0.124 and max 0.253 px to the centre, 0.038 and 0.201 px to the outline.
+CENTROID_TO_CENTRE_PX = (0.13, 0.26)
+CENTROID_TO_OUTLINE_PX = (0.04, 0.21)
+
+
+def _outline(cam, centre, radius, n=360):
+    """The sphere's outline as ``cam.project`` draws it, and the centre of the area it encloses.
+
+    The outline is the projection of the circle where the camera's rays graze the sphere. Off
+    the optical axis it is an ellipse whose centre lies a little farther out than the projected
+    centre of the sphere (perspective), which is why a centroid is not a projected centre.
+
+    Returns
+    -------
+    outline : (n, 2) float, pixels
+    area_centre : (2,) float, pixels
+    """
+    offset = centre - np.asarray(cam.position)
+    distance = np.linalg.norm(offset)
+    axis = offset / distance
+    side = np.cross(axis, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    across = np.cross(axis, side)
+    angle = np.linspace(0, 2 * np.pi, n, endpoint=False)[:, None]
+    touch = (np.asarray(cam.position) + axis * (distance - radius ** 2 / distance)
+             + radius * np.sqrt(1 - (radius / distance) ** 2)
+             * (np.cos(angle) * side + np.sin(angle) * across))
+    uv = cam.project(touch)
+    u, v = uv.T
+    u1, v1 = np.roll(u, -1), np.roll(v, -1)
+    cross = u * v1 - u1 * v  # the shoelace formula: area and centroid of the polygon
+    area = cross.sum() / 2
+    return uv, np.array([((u + u1) * cross).sum(), ((v + v1) * cross).sum()]) / (6 * area)
+
+
+def _hidden_by_link(cam, centre, radius, start, end, link_radius):
+    """Whether a link cylinder from ``start`` to ``end`` hides any of the sphere from ``cam``.
+
+    A link leaves its sphere at the rim, where the segmentation cannot tell a link in front of the
+    sphere from one behind it; geometry can: some point of the cylinder outside the sphere lies on
+    a ray to the sphere, nearer than the sphere. The renderer draws the sphere as a mesh inside
+    the true sphere, so "nearer" allows a tenth of the radius, and the cylinder is sampled every
+    5 mm along its axis (a link can hide a sliver only a centimetre long).
+    """
+    length = np.linalg.norm(end - start)
+    axis = (end - start) / length
+    side = np.cross(axis, [0.3, 0.5, 0.8])
+    side /= np.linalg.norm(side)
+    across = np.cross(axis, side)
+    along = np.append(np.arange(0, length, 0.005), length)[:, None, None]
+    angle = np.linspace(0, 2 * np.pi, 64, endpoint=False)[None, :, None]
+    surface = (start + along * axis
+               + link_radius * (np.cos(angle) * side + np.sin(angle) * across)).reshape(-1, 3)
+    surface = surface[np.linalg.norm(surface - centre, axis=1) > radius]
+    rays = surface - np.asarray(cam.position)
+    depth = np.linalg.norm(rays, axis=1)
+    to_centre = centre - np.asarray(cam.position)
+    b = (rays / depth[:, None]) @ to_centre
+    discriminant = b ** 2 - (to_centre @ to_centre - radius ** 2)
+    meets_sphere = discriminant > 0
+    entry = b - np.sqrt(np.where(meets_sphere, discriminant, 0.0))
+    return bool(np.any(meets_sphere & (depth < entry + 0.1 * radius)))
+
+
+def _links(spheres):
+    """Each sphere's own link cylinders: mask name -> (start, end, radius), from robot.urdf."""
+    yellow, blue, green, red = (spheres[colour] for colour in ivrkit.world.SPHERE_COLOURS)
+    radii = ivrkit.world.LINK_RADII
+    link1 = (np.array([0.0, 0.0, 0.9]), blue, radii[0])  # its visible part starts at z = 0.9
+    link2, link3 = (blue, green, radii[1]), (green, red, radii[2])
+    return {"yellow": {"link1": link1}, "blue": {"link1": link1, "link2": link2},
+            "green": {"link2": link2, "link3": link3}, "red": {"link3": link3}, "target": {}}
+
+
+def test_projection_agrees_with_the_renderer_as_the_readme_states(rng):
+    """Rendered sphere centroids against ``Camera.project``, at the README's figures.
+
+    Over 30 random configurations (the target moving along its path), every sphere that is fully
+    visible: nothing else drawn within 2 px of its outline, no link of its own in front of it, and
+    the outline inside the image. The pixels are the renderer's own (``Sim.segmentation``).
+    """
+    radii = dict(ivrkit.world.SPHERE_RADII, target=ivrkit.world.TARGET_RADIUS)
+    to_centre, to_outline, names = [], [], []
     with ivrkit.Sim(image_size=800) as sim:
-        for q in random_joints(rng, 8):
+        size = sim.config.image_size
+        rows, columns = np.mgrid[:size, :size]
+        for q in random_joints(rng, 30):
             sim.set_joints(q)
-            sim.step(0.1)
+            sim.step(1.0)
             truth = sim.truth()
             centres = dict(truth.spheres, target=truth.target)
-            radii = dict(ivrkit.world.SPHERE_RADII, target=ivrkit.world.TARGET_RADIUS)
+            links = _links(truth.spheres)
             for cam, masks in zip(sim.cameras, sim.segmentation()):
                 for name, centre in centres.items():
+                    outline, outline_centre = _outline(cam, centre, radii[name])
+                    if outline.min() < 2 or outline.max() > size - 3:
+                        continue
+                    reach = np.linalg.norm(outline - outline_centre, axis=1).max() + 2
+                    near = np.hypot(columns - outline_centre[0], rows - outline_centre[1]) < reach
+                    others = [mask for part, mask in masks.items()
+                              if part != name and part not in links[name]]
+                    if np.any(np.logical_or.reduce(others) & near):
+                        continue
+                    if any(_hidden_by_link(cam, centre, radii[name], *link)
+                           for link in links[name].values()):
+                        continue
                     v, u = np.nonzero(masks[name])
-                    distance = np.linalg.norm(centre - cam.position)
-                    full_area = np.pi * (radii[name] * cam.focal_length / distance) ** 2
-                    if len(u) < 0.9 * full_area:  # the renderer's sphere meshes cover ~94% of the disc
-                        continue  # partly hidden: its centroid is not its centre
-                    error = np.hypot(u.mean() - cam.project(centre)[0],
-                                     v.mean() - cam.project(centre)[1])
-                    assert error <= 1.0, f"{name}: centroid {error:.2f} px from projection (tol 1)"
-                    checked += 1
-    assert checked >= 30, f"only {checked} unoccluded spheres were checked (expected >= 30)"
+                    centroid = np.array([u.mean(), v.mean()])
+                    to_centre.append(np.linalg.norm(centroid - cam.project(centre)))
+                    to_outline.append(np.linalg.norm(centroid - outline_centre))
+                    names.append(name)
+    arm = sum(name in ("green", "red") for name in names)
+    assert len(names) >= 100 and arm >= 10, (
+        f"expected >= 100 fully visible spheres, >= 10 of them on the moving arm; got "
+        f"{len(names)}, {arm} on the arm")
+    for what, errors, (median, largest) in (
+            ("Camera.project of its centre", to_centre, CENTROID_TO_CENTRE_PX),
+            ("the centre of its projected outline", to_outline, CENTROID_TO_OUTLINE_PX)):
+        errors = np.array(errors)
+        assert np.median(errors) <= median and errors.max() <= largest, (
+            f"centroid of a fully visible sphere vs {what}: expected median <= {median} px and "
+            f"max <= {largest} px (README), got median {np.median(errors):.3f} px, max "
+            f"{errors.max():.3f} px over {len(errors)} spheres")
 
 
 @pytest.mark.parametrize("kwargs, error, message", [
