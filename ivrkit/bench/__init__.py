@@ -3,13 +3,17 @@
 - :mod:`ivrkit.bench.cli` — the command and :func:`measure`, which runs the sections;
 - :mod:`ivrkit.bench.accuracy` — vision, the FK table and control, against ground truth;
 - :mod:`ivrkit.bench.speed` — renders, the vision tick and the notebooks' run times;
-- :mod:`ivrkit.bench.results` — rows and sections, and their Markdown and JSON forms.
+- :mod:`ivrkit.bench.results` — rows and sections, and their Markdown and JSON forms;
+- :mod:`ivrkit.bench.readme` — the README's headline table, written from a run.
 
 This package lists their public names.
 """
 
 from ivrkit.bench.cli import SECTIONS, measure, plot
-from ivrkit.bench.results import BenchResult, Row, Section, to_json, to_markdown
+from ivrkit.bench.readme import (HEADLINES, Headline, find_block, readme_table, update_readme,
+                                 write_readme)
+from ivrkit.bench.results import BenchResult, Row, Section, from_json, to_json, to_markdown
 
-__all__ = ["SECTIONS", "BenchResult", "Row", "Section", "measure", "plot", "to_json",
-           "to_markdown"]
+__all__ = ["HEADLINES", "SECTIONS", "BenchResult", "Headline", "Row", "Section", "find_block",
+           "from_json", "measure", "plot", "readme_table", "to_json", "to_markdown",
+           "update_readme", "write_readme"]

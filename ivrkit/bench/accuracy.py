@@ -5,22 +5,23 @@
 - :func:`measure_control`: closed-loop tracking and box clearance, with and without null space.
 
 Each returns a :class:`~ivrkit.bench.results.Section` whose rows stand next to the student
-report's figures and the course's requirement (joint errors below 0.15 rad). A module that is
-not there yet (or raises) gives rows with ``value=None`` and a note, never a crash.
+report's figures and the course's requirement (joint errors below 0.15 rad). A stage that raises
+stops the measurement: the benchmark reports what the kit does, never a table with holes.
 
 >>> section = measure_fk_table(configurations=[(0.0, 0.0, 0.0, 0.0)])
 >>> section.rows[0].name
 'q = (0, 0, 0, 0)'
 """
 
-import importlib
 import math
 
 import numpy as np
 
-from ivrkit import world
-from ivrkit.bench.results import Row, Section, missing_section
+from ivrkit import kinematics, recorder, vision, world
+from ivrkit.bench.results import Row, Section
+from ivrkit.control import follow_target
 from ivrkit.sim import Sim
+from ivrkit.workspace import workspace_distance
 
 #: The course's requirement on joint-angle errors, radians.
 JOINT_ERROR_LIMIT = 0.15
@@ -65,42 +66,11 @@ CONTROL_ROWS = (
 )
 
 
-def optional(module_name, attributes=()):
-    """Import an ivrkit module that may not be written yet.
-
-    Returns
-    -------
-    (module, None) or (None, reason : str)
-
-    >>> optional("ivrkit.world", ["LINK_LENGTHS"])[1] is None
-    True
-    >>> optional("ivrkit.no_such_module")
-    (None, 'not available: ivrkit.no_such_module is missing')
-    """
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name == module_name:
-            return None, f"not available: {module_name} is missing"
-        return None, f"not available: {module_name} failed to import ({error})"
-    except Exception as error:
-        return None, f"not available: {module_name} failed to import ({error})"
-    absent = [name for name in attributes if not hasattr(module, name)]
-    if absent:
-        return None, f"not available: {module_name} has no {', '.join(absent)}"
-    return module, None
-
-
-def _vision_estimates(vision, images, cameras, previous=None):
-    """One run of the vision pipeline: spheres, joint angles and target from two images.
-
-    Uses :func:`ivrkit.vision.observe` (each image classified once) where it exists, else
-    ``locate_spheres``, ``joint_angles`` and ``locate_target`` one after the other.
+def vision_estimates(images, cameras, previous=None):
+    """One tick of vision (:func:`ivrkit.vision.observe`) as the values the benchmark records.
 
     Parameters
     ----------
-    vision : module
-        :mod:`ivrkit.vision`.
     images : pair of (H, W, 3) uint8
     cameras : pair of ivrkit.Camera
     previous : (3,) float, radians, optional
@@ -109,21 +79,19 @@ def _vision_estimates(vision, images, cameras, previous=None):
     Returns
     -------
     dict
-        ``"sphere_<colour>"`` -> (3,) or None, ``"joints"`` -> (3,) or None (if the spheres
-        did not allow an estimate), ``"target"`` -> (3,) or None.
+        ``"sphere_<colour>"`` -> (3,) or None, ``"joints"`` -> (3,), ``"target"`` -> (3,) or
+        None.
+
+    >>> with Sim(image_size=800) as sim:
+    ...     estimates = vision_estimates(sim.render(), sim.cameras)
+    >>> sorted(estimates)
+    ['joints', 'sphere_blue', 'sphere_green', 'sphere_red', 'sphere_yellow', 'target']
+    >>> estimates["joints"].round(2) + 0.0
+    array([0., 0., 0.])
     """
-    if hasattr(vision, "observe"):
-        seen = vision.observe(images, cameras, previous=previous)
-        spheres, joints, target = seen.spheres, seen.joints, seen.target
-    else:
-        spheres = vision.locate_spheres(images, cameras)
-        try:
-            joints = vision.joint_angles(spheres)
-        except ValueError:  # too few spheres seen: no estimate this tick
-            joints = None
-        target = vision.locate_target(images, cameras)
-    estimates = {f"sphere_{colour}": spheres.get(colour) for colour in world.SPHERE_COLOURS}
-    estimates.update(joints=joints, target=target)
+    seen = vision.observe(images, cameras, previous=previous)
+    estimates = {f"sphere_{colour}": seen.spheres.get(colour) for colour in world.SPHERE_COLOURS}
+    estimates.update(joints=seen.joints, target=seen.target)
     return estimates
 
 
@@ -153,39 +121,29 @@ def measure_vision(*, seconds=30.0, rate=10.0, image_size=800, lighting="fixed",
     title = (f"Vision ({lighting} lighting, {seconds:g} s of the sinusoidal motion, "
              f"{max(1, round(seconds * rate))} ticks, {image_size} px)")
     key = "vision" if lighting == "fixed" else f"vision_{lighting}"
-    vision, missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
-                                                  "locate_target"))
-    recorder, missing_recorder = optional("ivrkit.recorder", ("record_motion",))
-    if vision is None or recorder is None:
-        return missing_section(key, title, VISION_ROWS, missing or missing_recorder)
-
     previous = [None]
 
     def observe(images, cameras):
-        estimates = _vision_estimates(vision, images, cameras, previous[0])
+        estimates = vision_estimates(images, cameras, previous[0])
         previous[0] = estimates["joints"]
         return estimates
 
-    try:
-        with Sim(image_size=image_size, lighting=lighting) as sim:
-            recording = recorder.record_motion(sim, seconds, rate=rate, observe=observe,
-                                               progress=progress)
-    except Exception as error:
-        return missing_section(key, title, VISION_ROWS, _failed(error))
+    with Sim(image_size=image_size, lighting=lighting) as sim:
+        recording = recorder.record_motion(sim, seconds, rate=rate, observe=observe,
+                                           progress=progress)
     return _vision_section(key, title, recording)
 
 
 def _vision_section(key, title, recording):
     observed, n = recording.observed, len(recording.t)
     sphere_errors = np.concatenate([
-        np.linalg.norm(observed[f"sphere_{c}"] - recording.spheres[c], axis=1)
+        np.linalg.norm(_vectors(observed[f"sphere_{c}"], n) - recording.spheres[c], axis=1)
         for c in world.SPHERE_COLOURS])
     located = np.isfinite(sphere_errors)
     red = sphere_errors[-n:][located[-n:]]
-    joint_error = observed.get("joints", np.full((n, 3), np.nan)) - recording.joints[:, 1:]
-    joint_error = joint_error.reshape(n, 3)
+    joint_error = _vectors(observed["joints"], n) - recording.joints[:, 1:]
     estimated = np.all(np.isfinite(joint_error), axis=1)
-    target_error = observed.get("target", np.full((n, 3), np.nan)).reshape(n, 3) - recording.target
+    target_error = _vectors(observed["target"], n) - recording.target
     target_seen = np.all(np.isfinite(target_error), axis=1)
     values = [_percentile(sphere_errors[located], 50), _percentile(sphere_errors[located], 95),
               _percentile(red, 50), _percentile(red, 95), 100 * (1 - located.mean())]
@@ -224,24 +182,15 @@ def measure_fk_table(*, configurations=tuple(REPORT_FK_TABLE), image_size=800):
     specs = [(name, "m", _report_distance(q), None) for name, q in zip(names, configurations)]
     summary = [("vision vs FK, min", "m", "0.54 m", None), ("vision vs FK, max", "m", "0.73 m", None),
                ("FK vs simulator truth, max", "m", "", None)]
-    kinematics, missing = optional("ivrkit.kinematics", ("forward_kinematics",))
-    vision, missing_vision = optional("ivrkit.vision", ("locate_spheres",))
-    if kinematics is None:
-        return missing_section("fk", title, specs + summary, missing)
     rows, distances, fk_errors = [], [], []
     with Sim(image_size=image_size) as sim:
         for (name, unit, report, _), q in zip(specs, configurations):
             sim.set_joints(q)
             fk = kinematics.forward_kinematics(q)
             fk_errors.append(float(np.linalg.norm(fk - sim.truth().end_effector)))
-            red, note = None, missing_vision
-            if vision is not None:
-                try:
-                    red = vision.locate_spheres(sim.render(), sim.cameras)["red"]
-                    note = "red sphere not located" if red is None else (
-                        f"vision {_vector(red)}, FK {_vector(fk)}")
-                except Exception as error:
-                    note = _failed(error)
+            red = vision.locate_spheres(sim.render(), sim.cameras)["red"]
+            note = ("red sphere not located" if red is None
+                    else f"vision {_vector(red)}, FK {_vector(fk)}")
             distance = None if red is None else float(np.linalg.norm(np.asarray(red) - fk))
             distances.append(distance)
             rows.append(Row(name, distance, unit, report=report, note=note))
@@ -279,27 +228,15 @@ def measure_control(*, seconds=30.0, image_size=800, after=3.0, progress=False):
     """
     title = (f"Control ({seconds:g} s per run, {image_size} px, vision in the loop; "
              f"tracking over t ≥ {after:g} s)")
-    control, missing = optional("ivrkit.control", ("follow_target",))
-    workspace, missing_ws = optional("ivrkit.workspace", ("workspace_distance",))
-    vision, missing_vision = optional("ivrkit.vision", ("locate_spheres", "locate_target"))
-    if vision is None:  # the loop sees the end effector and the target through vision only
-        missing_vision += " (the control loop sees through it)"
-    reason = missing or missing_ws or missing_vision
-    if reason is not None:
-        return missing_section("control", title, CONTROL_ROWS, reason)
     runs = {}
-    try:
-        for nullspace in (False, True):
-            with Sim(image_size=image_size) as sim:
-                runs[nullspace] = control.follow_target(sim, seconds, nullspace=nullspace,
-                                                        progress=progress)
-    except Exception as error:
-        return missing_section("control", title, CONTROL_ROWS, _failed(error))
+    for nullspace in (False, True):
+        with Sim(image_size=image_size) as sim:
+            runs[nullspace] = follow_target(sim, seconds, nullspace=nullspace, progress=progress)
     plain, avoiding = runs[False], runs[True]
     after = min(after, float(plain.t[-1]))  # a run shorter than `after` keeps its last tick
     late = plain.t >= after - 1e-9
     distance = np.linalg.norm(plain.end_effector - plain.target, axis=1)
-    floor = workspace.workspace_distance(plain.target)
+    floor = workspace_distance(plain.target)
     after_text = f"t ≥ {after:g} s"
     values_notes = [
         (_rms(distance[late]), after_text),
@@ -321,8 +258,9 @@ def measure_control(*, seconds=30.0, image_size=800, after=3.0, progress=False):
     return Section("control", title, rows, series=series)
 
 
-def _failed(error):
-    return f"failed: {type(error).__name__}: {str(error)[:160]}"
+def _vectors(series, n):
+    """An observed series as ``(n, 3)``: the recorder stacks a series never seen as ``(n,)`` NaN."""
+    return np.broadcast_to(series.reshape(n, -1), (n, 3))
 
 
 def _rms(values):

@@ -1,4 +1,4 @@
-"""``python -m ivrkit bench [--quick] [--json] [--plot PATH]``: accuracy and speed on this machine.
+"""``python -m ivrkit bench``: accuracy and speed on this machine, and the tables that show them.
 
 Everything is measured against the simulator's ground truth, in one run, and set next to the
 student report's figures and the course's requirements:
@@ -13,10 +13,18 @@ student report's figures and the course's requirements:
   real-time factors and the solution notebooks' execution times (:mod:`ivrkit.bench.speed`);
 - the machine: CPU, cores, load, Python and package versions.
 
-``--quick`` (about a minute) takes fewer samples and skips the notebooks; the full run takes a
-few minutes. This is a benchmark, not a test: nothing here passes or fails, the rows say ✓ or ✗.
+``--quick`` (about a minute) takes fewer samples and skips the notebooks and the varying
+lighting; the full run takes a few minutes. This is a benchmark, not a test: the rows say ✓ or ✗
+against the requirements. But it never hides its own failures: a section that raises stops the
+run (the command names it and exits 1), so every table comes from code that ran.
+
 Measuring (:func:`measure`) is separate from printing (:func:`~ivrkit.bench.results.to_markdown`,
-:func:`~ivrkit.bench.results.to_json`) and drawing (:func:`plot`).
+:func:`~ivrkit.bench.results.to_json`), drawing (:func:`plot`) and the README's table
+(:mod:`ivrkit.bench.readme`). A run saved with ``--save`` prints again with ``--from``::
+
+    python -m ivrkit bench --plot docs/bench.png --save docs/bench.json --readme README.md \\
+        > docs/bench.md                                   # measure once (several minutes)
+    python -m ivrkit bench --from docs/bench.json --readme README.md > docs/bench.md   # reprint
 
 >>> result = measure(quick=True, sections=["render"])
 >>> [section.key for section in result.sections]
@@ -27,14 +35,19 @@ import contextlib
 import os
 import sys
 import time
+import traceback
+from pathlib import Path
 
 import numpy as np
 
-from ivrkit.bench import accuracy, speed
-from ivrkit.bench.results import BenchResult, machine_info, to_json, to_markdown
+from ivrkit.bench import accuracy, readme, speed
+from ivrkit.bench.results import BenchResult, from_json, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
 SECTIONS = ("vision", "vision_varying", "fk", "control", "render", "tick", "notebooks")
+
+#: The sections ``--quick`` leaves out unless they are asked for by name.
+QUICK_SKIPS = ("vision_varying", "notebooks")
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
@@ -44,13 +57,15 @@ FULL = {"vision_seconds": 30.0, "vision_rate": 10.0, "control_seconds": 30.0,
 
 
 def measure(*, quick=False, sections=None, solutions="solutions", progress=False,
-            command="python -m ivrkit bench"):
+            command="python -m ivrkit bench", started=None):
     """Run the benchmark and return its results (nothing is printed).
+
+    A section that raises is not caught: the error propagates, and no result is returned.
 
     Parameters
     ----------
     quick : bool
-        Fewer samples, and the solution notebooks and the varying-lighting vision run skipped.
+        Fewer samples; unless ``sections`` names them, the :data:`QUICK_SKIPS` are left out.
     sections : sequence of str, optional
         Which of :data:`SECTIONS` to run (default: all).
     solutions : str or Path
@@ -59,6 +74,9 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
         Progress bars on stderr.
     command : str
         The command line to record with the results.
+    started : callable, optional
+        Called with each section's key as it starts (the command uses it to name a section that
+        raised).
 
     Returns
     -------
@@ -68,11 +86,15 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
     ------
     ValueError
         If ``sections`` names an unknown section.
+    Exception
+        Whatever a section raises.
     """
     chosen = list(SECTIONS if sections is None else sections)
     unknown = [key for key in chosen if key not in SECTIONS]
     if unknown:
         raise ValueError(f"sections must be among {SECTIONS!r}, got {unknown!r}")
+    if quick and sections is None:
+        chosen = [key for key in chosen if key not in QUICK_SKIPS]
     sizes = QUICK if quick else FULL
     runners = {
         "vision": lambda: accuracy.measure_vision(
@@ -80,20 +102,22 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
         "vision_varying": lambda: accuracy.measure_vision(
             seconds=sizes["vision_seconds"], rate=sizes["vision_rate"], lighting="varying",
             progress=progress),
-        "fk": accuracy.measure_fk_table,
+        "fk": lambda: accuracy.measure_fk_table(),
         "control": lambda: accuracy.measure_control(
             seconds=sizes["control_seconds"], progress=progress),
         "render": lambda: speed.measure_render(repeats=sizes["render_repeats"],
-                                                     progress=progress),
+                                               progress=progress),
         "tick": lambda: speed.measure_tick(ticks=sizes["ticks"], progress=progress),
-        "notebooks": lambda: speed.measure_notebooks(
-            solutions, skip="skipped (--quick)" if quick else None, progress=progress),
+        "notebooks": lambda: speed.measure_notebooks(solutions, progress=progress),
     }
-    if quick and sections is None:
-        chosen.remove("vision_varying")
     start = time.perf_counter()
     machine = machine_info()
-    results = [runners[key]() for key in SECTIONS if key in chosen]
+    results = []
+    for key in SECTIONS:
+        if key in chosen:
+            if started is not None:
+                started(key)
+            results.append(runners[key]())
     return BenchResult(command=command, mode="quick" if quick else "full", machine=machine,
                        sections=results, seconds=time.perf_counter() - start)
 
@@ -172,30 +196,61 @@ def add_arguments(parser):
     True
     """
     parser.add_argument("--quick", action="store_true",
-                        help="fewer samples, no notebooks (about a minute)")
+                        help="fewer samples, no notebooks, no varying lighting (about a minute)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
     parser.add_argument("--plot", metavar="PATH", help="write a PNG of the joint errors over time")
     parser.add_argument("--only", metavar="SECTIONS",
                         help=f"comma-separated subset of {','.join(SECTIONS)}")
     parser.add_argument("--solutions", metavar="DIR", default="solutions",
                         help="directory of the solution notebooks (default: solutions)")
+    parser.add_argument("--save", metavar="PATH",
+                        help="also write the run as JSON to PATH (print it again with --from)")
+    parser.add_argument("--readme", metavar="PATH",
+                        help=f"write the headline table into PATH between {readme.START} and "
+                             f"{readme.END} (needs a full run)")
+    parser.add_argument("--from", dest="saved", metavar="PATH",
+                        help="measure nothing: print (and --readme) the run saved in PATH")
 
 
 def run(args):
-    """Run the benchmark from parsed arguments, print the table (or JSON); return 0."""
-    command = "python -m ivrkit bench" + "".join(
-        f" {flag}" for flag, on in (("--quick", args.quick), ("--json", args.json)) if on)
-    if args.only:
-        command += f" --only {args.only}"
-    if args.plot:
-        command += f" --plot {args.plot}"
-    sections = args.only.split(",") if args.only else None
-    # pybullet's C code may print to stdout; keep it off the table (and off the JSON).
-    with _stdout_to_stderr():
-        result = measure(quick=args.quick, sections=sections, solutions=args.solutions,
-                         progress=sys.stderr.isatty(), command=command)
-        if args.plot:
-            plot(result, args.plot)
+    """Run the benchmark from parsed arguments, print the table (or JSON).
+
+    Returns
+    -------
+    int
+        0, or 1 if a section raised (its traceback on stderr; nothing is written).
+
+    Raises
+    ------
+    SystemExit
+        If the options contradict each other (argparse's usage error, exit status 2).
+    """
+    _check_options(args)
+    if args.saved:
+        result = from_json(Path(args.saved).read_text(encoding="utf-8"))
+    else:
+        stage = ["the benchmark"]
+        try:
+            # pybullet's C code may print to stdout; keep it off the table (and off the JSON).
+            with _stdout_to_stderr():
+                result = measure(quick=args.quick, solutions=args.solutions,
+                                 sections=args.only.split(",") if args.only else None,
+                                 progress=sys.stderr.isatty(), command=_command(args),
+                                 started=lambda key: stage.append(f"the {key!r} section"))
+                if args.plot:
+                    stage.append(f"--plot {args.plot}")
+                    plot(result, args.plot)
+        except Exception:
+            print(f"ivrkit bench: {stage[-1]} raised; nothing was written.", file=sys.stderr)
+            traceback.print_exc()
+            return 1
+    if args.save:
+        Path(args.save).write_text(to_json(result) + "\n", encoding="utf-8")
+    if args.readme:
+        try:
+            readme.write_readme(args.readme, result)
+        except ValueError as error:  # a saved run without a row the README shows
+            _usage_error(f"--readme {args.readme}: {error}")
     output(result, as_json=args.json)
     return 0
 
@@ -203,6 +258,41 @@ def run(args):
 def output(result, *, as_json=False):
     """Print a :class:`BenchResult` as Markdown or JSON (the command's only printing)."""
     print(to_json(result) if as_json else to_markdown(result))
+
+
+def _check_options(args):
+    if args.saved and (args.quick or args.only or args.plot):
+        _usage_error("--from prints a saved run: --quick, --only and --plot need a new one "
+                     "(a saved run keeps no time series to plot)")
+    if args.readme and not args.saved and (args.quick or args.only):
+        _usage_error("--readme needs a full run: drop --quick and --only")
+    if args.readme:  # before measuring for minutes
+        try:
+            readme.find_block(Path(args.readme).read_text(encoding="utf-8").split("\n"))
+        except (OSError, ValueError) as error:
+            _usage_error(f"--readme {args.readme}: {error}")
+    if args.only:
+        unknown = [key for key in args.only.split(",") if key not in SECTIONS]
+        if unknown:
+            _usage_error(f"--only must name sections among {','.join(SECTIONS)}, "
+                         f"got {','.join(unknown)}")
+
+
+def _usage_error(message):
+    print(f"ivrkit bench: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _command(args):
+    """The command line to record with the run (the redirect of stdout is not known here)."""
+    words = ["python -m ivrkit bench"]
+    words += [flag for flag, on in (("--quick", args.quick), ("--json", args.json)) if on]
+    words += [f"{flag} {value}" for flag, value in (
+        ("--only", args.only), ("--plot", args.plot), ("--save", args.save),
+        ("--readme", args.readme)) if value]
+    if args.solutions != "solutions":
+        words.append(f"--solutions {args.solutions}")
+    return " ".join(words)
 
 
 @contextlib.contextmanager

@@ -2,9 +2,10 @@
 
 A benchmark is a list of :class:`Section` (vision, the FK table, control, speed, ...), each a list
 of :class:`Row`: one measured number with its unit, what the student report found for the same
-quantity, and the course's requirement where there is one. A row whose value could not be
-measured (a module not written yet, a skipped part) keeps its place with ``value=None`` and a
-note saying why, so the table always has the same rows.
+quantity, and the course's requirement where there is one. A row whose quantity the run could
+not see (the red sphere not located in one of the FK table's configurations) keeps its place with
+``value=None`` and a note saying why. A run saved as JSON (:func:`to_json`) reads back as the same
+:class:`BenchResult` (:func:`from_json`), so its tables can be printed again without measuring.
 
 >>> row = Row("joint 2 RMSE", 0.03, "rad", report="fig. 1 (plot only)", limit=0.15)
 >>> row.meets, row.text()
@@ -15,7 +16,7 @@ import json
 import math
 import os
 import platform
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from importlib import metadata
 
 #: Packages whose versions the machine section lists.
@@ -109,26 +110,6 @@ class Section:
 
     def __repr__(self):
         return f"Section({self.key!r}, {len(self.rows)} rows)"
-
-
-def missing_section(key, title, names, reason):
-    """A section whose rows could not be measured: every row ``None`` with ``reason`` as note.
-
-    Parameters
-    ----------
-    key, title : str
-    names : sequence of (name, unit, report, limit) or str
-        The rows the section would have had.
-    reason : str
-
-    >>> missing_section("vision", "Vision", ["a", ("b", "m", "", None)], "not available").rows[1]
-    Row(name='b', value=None, unit='m', report='', limit=None, below=True, note='not available', details={})
-    """
-    rows = []
-    for spec in names:
-        name, unit, report, limit = (spec, "", "", None) if isinstance(spec, str) else spec
-        rows.append(Row(name, None, unit, report=report, limit=limit, note=reason))
-    return Section(key, title, rows)
 
 
 @dataclass(frozen=True)
@@ -244,6 +225,9 @@ def to_json(result):
     >>> result = BenchResult("bench", "quick", {}, [Section("s", "S", [Row("a", 1.5, "m")])])
     >>> json.loads(to_json(result))["sections"][0]["rows"][0]["value"]
     1.5
+
+    Only the rows are kept, not the time series behind them (:attr:`Section.series`), so a plot
+    needs a run, not its JSON.
     """
     sections = []
     for section in result.sections:
@@ -252,6 +236,49 @@ def to_json(result):
     document = {"command": result.command, "mode": result.mode, "seconds": result.seconds,
                 "machine": result.machine, "sections": sections}
     return json.dumps(_plain(document), indent=2, allow_nan=False)
+
+
+def from_json(text):
+    """Read a :class:`BenchResult` back from :func:`to_json`'s text.
+
+    Parameters
+    ----------
+    text : str
+        JSON as :func:`to_json` writes it.
+
+    Returns
+    -------
+    BenchResult
+        The same rows, values, limits and notes (``meets`` is computed again); no time series.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not JSON or lacks a field of a run.
+
+    >>> result = BenchResult("bench", "full", {"cpu": "x"},
+    ...                      [Section("s", "S", [Row("a", 1.5, "m", limit=2.0)])], seconds=3.0)
+    >>> again = from_json(to_json(result))
+    >>> again.sections[0].rows == result.sections[0].rows, to_markdown(again) == to_markdown(result)
+    (True, True)
+    >>> from_json('{"mode": "full"}')  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: a bench run's JSON must have 'command', 'mode', ... and 'seconds', got ['mode']
+    """
+    document = json.loads(text)
+    needed = ("command", "mode", "machine", "sections", "seconds")
+    if not isinstance(document, dict) or any(name not in document for name in needed):
+        names = ", ".join(repr(name) for name in needed[:-1]) + f" and {needed[-1]!r}"
+        got = sorted(document) if isinstance(document, dict) else type(document).__name__
+        raise ValueError(f"a bench run's JSON must have {names}, got {got}")
+    row_fields = {f.name for f in fields(Row)}
+    sections = [Section(section["key"], section["title"],
+                        [Row(**{k: v for k, v in row.items() if k in row_fields})
+                         for row in section["rows"]])
+                for section in document["sections"]]
+    return BenchResult(document["command"], document["mode"], document["machine"], sections,
+                       seconds=document["seconds"])
 
 
 def _plain(value):

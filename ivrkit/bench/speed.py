@@ -20,11 +20,12 @@ import numpy as np
 import pybullet
 
 from ivrkit import trajectories
-from ivrkit.bench.results import Row, Section, missing_section
+from ivrkit.bench.results import Row, Section
 from ivrkit.camera import default_cameras
 from ivrkit.data import urdf_path
 from ivrkit.progress import progress_bar
 from ivrkit.sim import Sim
+from ivrkit.vision import observe
 
 #: The solution notebooks the kit ships, in course order (``solutions/NAME.ipynb``).
 NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
@@ -73,7 +74,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     Each tick commands the sinusoidal joints, then times (a) ivrkit's vision tick,
     ``sim.step(interval)`` and ``sim.render()``; (b) two bare ``getCameraImage`` calls of the robot
     URDF alone, posed like the simulated arm, in a pybullet client of its own; (c) the vision
-    pipeline on the tick's images, if :mod:`ivrkit.vision` is there.
+    pipeline (:func:`ivrkit.vision.observe`) on the tick's images.
 
     Parameters
     ----------
@@ -94,10 +95,6 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     >>> section.rows[2].name, section.rows[2].value > 0
     ('vision tick / bare renders', True)
     """
-    from ivrkit.bench.accuracy import _vision_estimates, optional
-
-    vision, vision_missing = optional("ivrkit.vision", ("locate_spheres", "joint_angles",
-                                                         "locate_target"))
     tick_ms, tick_cpu_ms, bare_ms, vision_ms, vision_cpu_ms = [], [], [], [], []
     previous = None
     with Sim(image_size=image_size) as sim, _BareRobot(image_size) as bare:
@@ -114,11 +111,10 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             start = time.perf_counter()
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
-            if vision is not None:
-                start, start_cpu = time.perf_counter(), time.process_time()
-                previous = _vision_estimates(vision, images, sim.cameras, previous)["joints"]
-                vision_ms.append((time.perf_counter() - start) * 1000)
-                vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
+            start, start_cpu = time.perf_counter(), time.process_time()
+            previous = observe(images, sim.cameras, previous=previous).joints
+            vision_ms.append((time.perf_counter() - start) * 1000)
+            vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
     tick_ms, bare_ms = np.array(tick_ms), np.array(bare_ms)
     ratio = np.median(tick_ms / bare_ms)
     real_time = interval * 1000 / np.median(tick_ms)
@@ -139,26 +135,18 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             limit=REAL_TIME_LIMIT, below=False,
             note="median process CPU time per tick: what other processes' load does not change"),
     ]
-    loop_names = ("vision pipeline per tick", "real-time factor, vision tick + vision pipeline",
-                  "real-time factor, vision tick + vision pipeline, CPU time")
-    if vision is None:
-        rows += [Row(name, None, unit, note=vision_missing)
-                 for name, unit in zip(loop_names, ("ms", "x", "x"))]
-    else:
-        loop_ms = np.median(tick_ms + np.array(vision_ms))
-        loop_cpu_ms = max(np.median(np.array(tick_cpu_ms) + np.array(vision_cpu_ms)), 1e-3)
-        pipeline = ("vision.observe: spheres, joint angles, target, box"
-                    if hasattr(vision, "observe") else "locate spheres, joint angles, target")
-        rows += [_timing_row(loop_names[0], vision_ms, note=pipeline),
-                 Row(loop_names[1], float(interval * 1000 / loop_ms), "x",
-                     note="median wall-clock"),
-                 Row(loop_names[2], float(interval * 1000 / loop_cpu_ms), "x",
-                     note="median process CPU time")]
+    loop_ms = np.median(tick_ms + np.array(vision_ms))
+    loop_cpu_ms = max(np.median(np.array(tick_cpu_ms) + np.array(vision_cpu_ms)), 1e-3)
+    rows += [_timing_row("vision pipeline per tick", vision_ms,
+                         note="vision.observe: spheres, joint angles, target, box"),
+             Row("real-time factor, vision tick + vision pipeline",
+                 float(interval * 1000 / loop_ms), "x", note="median wall-clock"),
+             Row("real-time factor, vision tick + vision pipeline, CPU time",
+                 float(interval * 1000 / loop_cpu_ms), "x", note="median process CPU time")]
     return Section("tick", f"Speed: one vision tick ({ticks} ticks, {size})", rows)
 
 
-def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, skip=None,
-                      progress=False):
+def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, progress=False):
     """Execute each solution notebook with nbclient and time it.
 
     Parameters
@@ -166,42 +154,47 @@ def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, s
     directory : str or Path
         Where the notebooks are (each runs with this as its working directory).
     names : sequence of str
-        Notebook names without ``.ipynb``; notebooks found in ``directory`` but not named are
-        timed too.
+        Notebook names without ``.ipynb``, all of which must be there; notebooks found in
+        ``directory`` but not named are timed too.
     timeout : float, seconds
         Per cell.
-    skip : str or None
-        If given, time nothing and note this reason on every row (``--quick`` skips them).
     progress : bool
 
     Returns
     -------
     Section
-        Seconds per notebook; a notebook that is missing or fails gets ``None`` and a note.
+        Seconds per notebook, then their total.
 
-    >>> measure_notebooks("no-such-directory", names=["01_x"]).rows[0].note
-    'not in no-such-directory/'
+    Raises
+    ------
+    FileNotFoundError
+        If a named notebook is not in ``directory``.
+    RuntimeError
+        If a notebook fails (its error is the cause).
+
+    >>> measure_notebooks("no-such-directory", names=["01_x"])
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: names must be notebooks in no-such-directory/, got 01_x.ipynb missing
     """
     directory = Path(directory)
     found = sorted(p.stem for p in directory.glob("[0-9][0-9]_*.ipynb")) if directory.is_dir() else []
+    missing = [f"{name}.ipynb" for name in names if name not in found]
+    if missing:
+        raise FileNotFoundError(f"names must be notebooks in {directory}/, got "
+                                f"{', '.join(missing)} missing")
     names = list(names) + [name for name in found if name not in names]
-    title = f"Speed: executing the solution notebooks ({directory}/)"
-    if skip is not None:
-        return missing_section("notebooks", title, [(n, "s", "", None) for n in names], skip)
     rows = []
     for name in progress_bar(names, enabled=progress, description="notebooks"):
-        path = directory / f"{name}.ipynb"
-        if not path.is_file():
-            rows.append(Row(name, None, "s", note=f"not in {directory}/"))
-            continue
-        seconds, error = _execute(path, timeout)
-        rows.append(Row(name, seconds if error is None else None, "s",
-                        note="nbclient, one run" if error is None else f"failed: {error}"))
-    return Section("notebooks", title, rows)
+        rows.append(Row(name, _execute(directory / f"{name}.ipynb", timeout), "s",
+                        note="nbclient, one run"))
+    rows.append(Row("all notebooks, total", sum(row.value for row in rows), "s",
+                    note=f"{len(names)} notebooks, one after the other"))
+    return Section("notebooks", f"Speed: executing the solution notebooks ({directory}/)", rows)
 
 
 def _execute(path, timeout):
-    """Run one notebook in a fresh kernel; return (seconds, None) or (None, error text)."""
+    """Run one notebook in a fresh kernel and return its wall-clock seconds."""
     import nbclient
     import nbformat
 
@@ -211,10 +204,11 @@ def _execute(path, timeout):
     start = time.perf_counter()
     try:
         client.execute()
-    except Exception as error:  # a failing notebook is a row, not the end of the benchmark
+    except Exception as error:  # name the notebook: nbclient's message names only the cell
         text = re.sub(r"\x1b\[[0-9;]*m", "", str(error)).strip()  # no terminal colours
-        return None, f"{type(error).__name__}: {(text.splitlines() or [''])[-1][:120]}"
-    return time.perf_counter() - start, None
+        raise RuntimeError(f"{path} failed: {type(error).__name__}: "
+                           f"{(text.splitlines() or [''])[-1][:160]}") from error
+    return time.perf_counter() - start
 
 
 class _BareRobot:

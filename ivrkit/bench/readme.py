@@ -1,0 +1,237 @@
+"""The README's benchmark table, written from a run: ``python -m ivrkit bench --readme README.md``.
+
+The README shows a headline subset of the rows (:data:`HEADLINES`), between two markers::
+
+    <!-- bench:start -->
+    ...written by ivrkit bench, never by hand...
+    <!-- bench:end -->
+
+Every number between them comes from one :class:`~ivrkit.bench.results.BenchResult`: a fresh run,
+or a saved one (``--from docs/bench.json``), so the README, ``docs/bench.md`` and
+``docs/bench.json`` are the same run (``tests/bench/test_readme.py`` compares them row by row).
+
+>>> from ivrkit.bench.results import BenchResult, Row, Section
+>>> rows = [Row(f"joint {j} RMSE", 0.001 * j, "rad", limit=0.15) for j in (2, 3, 4)]
+>>> result = BenchResult("bench", "full", {}, [Section("vision", "Vision", rows)])
+>>> headline = Headline("joint 2 / 3 / 4 RMSE", "vision",
+...                     ("joint 2 RMSE", "joint 3 RMSE", "joint 4 RMSE"), "figs. 1–3")
+>>> headline.cells(result)
+('joint 2 / 3 / 4 RMSE', '0.002 / 0.003 / 0.004 rad', '< 0.15 rad ✓', 'figs. 1–3')
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ivrkit.bench.accuracy import REPORT_FK_TABLE
+from ivrkit.bench.results import _cell
+
+#: The lines that open and close the README's generated block.
+START = "<!-- bench:start -->"
+END = "<!-- bench:end -->"
+
+#: The table's columns.
+COLUMNS = ("measure", "ivrkit", "requirement", "student report")
+
+
+@dataclass(frozen=True)
+class Headline:
+    """One README row: some rows of one section, their values side by side.
+
+    Parameters
+    ----------
+    label : str
+        What the row measures, as the README says it.
+    section : str
+        Key of the section the rows come from (``"vision"``, ``"control"``, ...).
+    rows : tuple of str
+        Names of the rows whose values are shown, joined with ``" / "``.
+    report : str
+        What the student report found (text of the report, not of the run).
+    """
+
+    label: str
+    section: str
+    rows: tuple
+    report: str = ""
+
+    def cells(self, result):
+        """The README row's four cells (:data:`COLUMNS`), from ``result``.
+
+        Raises
+        ------
+        ValueError
+            If ``result`` lacks the section or one of the rows.
+        """
+        section = result.section(self.section)
+        if section is None:
+            raise ValueError(f"the README's row {self.label!r} needs the section "
+                             f"{self.section!r}, got sections {[s.key for s in result.sections]}"
+                             " (write the README from a full run)")
+        by_name = {row.name: row for row in section.rows}
+        absent = [name for name in self.rows if name not in by_name]
+        if absent:
+            raise ValueError(f"the README's row {self.label!r} needs the rows {absent} of the "
+                             f"section {self.section!r}, got {list(by_name)}")
+        rows = [by_name[name] for name in self.rows]
+        return self.label, _values(rows), _requirement(rows), self.report
+
+
+_FK_REPORT = (f"{min(REPORT_FK_TABLE.values()):.2f}–{max(REPORT_FK_TABLE.values()):.2f} m "
+              "(fig. 5)")
+_JOINTS = (2, 3, 4)
+
+#: The README's rows, in order.
+HEADLINES = (
+    Headline("joint 2 / 3 / 4 angle RMSE over the sinusoidal motion", "vision",
+             tuple(f"joint {j} RMSE" for j in _JOINTS), "figs. 1–3 (plots only)"),
+    Headline("joint 2 / 3 / 4 worst error", "vision",
+             tuple(f"joint {j} max error" for j in _JOINTS)),
+    Headline("joint 2 / 3 / 4 worst error, varying lighting", "vision_varying",
+             tuple(f"joint {j} max error" for j in _JOINTS)),
+    Headline("sphere 3-D error, median / p95", "vision",
+             ("sphere 3-D error, median", "sphere 3-D error, p95")),
+    Headline("target error RMSE x / y / z", "vision",
+             ("target RMSE x", "target RMSE y", "target RMSE z"),
+             "fig. 4: z \"frequently not quite correct\""),
+    Headline(f"FK table: vision vs FK over {len(REPORT_FK_TABLE)} configurations, min / max",
+             "fk", ("vision vs FK, min", "vision vs FK, max"), _FK_REPORT),
+    Headline("tracking error RMS / unreachable-workspace floor RMS", "control",
+             ("tracking error ‖x_e − p‖, RMS", "unreachable-workspace floor w(p), RMS"),
+             "figs. 6–8 (plots only)"),
+    Headline("tracking error above the floor, RMS, without / with null space", "control",
+             ("tracking error above the floor, RMS",
+              "tracking error above the floor, RMS, with null space")),
+    Headline("closest arm-to-box clearance, without / with null space", "control",
+             ("box clearance, min, without null space", "box clearance, min, with null space"),
+             "figs. 9–11 (plots only)"),
+    Headline("render per camera at 200 / 400 / 800 px", "render",
+             tuple(f"render, {size} px, per camera" for size in (200, 400, 800))),
+    Headline("vision tick (step 0.1 s + both 800 px renders) / two bare pybullet renders",
+             "tick", ("vision tick / bare renders",)),
+    Headline("vision tick, real-time factor, wall clock / CPU time", "tick",
+             ("real-time factor of a vision tick", "real-time factor of a vision tick, CPU time")),
+    Headline("vision pipeline per tick (spheres, angles, target, box)", "tick",
+             ("vision pipeline per tick",)),
+    Headline("vision tick + vision pipeline, real-time factor, wall clock / CPU time", "tick",
+             ("real-time factor, vision tick + vision pipeline",
+              "real-time factor, vision tick + vision pipeline, CPU time")),
+    Headline("the solution notebooks, executed headless, in total", "notebooks",
+             ("all notebooks, total",)),
+)
+
+
+def readme_table(result, headlines=HEADLINES):
+    """The README's block: a line saying which run it is, then the headline table.
+
+    Parameters
+    ----------
+    result : BenchResult
+    headlines : sequence of Headline
+
+    Returns
+    -------
+    str
+        Markdown, without the markers.
+
+    Raises
+    ------
+    ValueError
+        If ``result`` lacks a row that a headline shows.
+
+    >>> from ivrkit.bench.results import BenchResult, Row, Section
+    >>> result = BenchResult("python -m ivrkit bench", "full", {"cpu": "AMD EPYC", "cores": "2"},
+    ...                      [Section("tick", "Tick", [Row("vision tick / bare renders", 1.26,
+    ...                                                    "x", limit=1.5)])], seconds=172.0)
+    >>> print(readme_table(result, [Headline("tick / bare", "tick",
+    ...                                      ("vision tick / bare renders",))]))
+    The latest full run (AMD EPYC, 2 cores; 172 s), made by `python -m ivrkit bench`:
+    <BLANKLINE>
+    | measure | ivrkit | requirement | student report |
+    |---|---|---|---|
+    | tick / bare | 1.26 x | < 1.5 x ✓ |  |
+    """
+    machine = result.machine
+    about = ", ".join(f"{label} {machine[name]}" for name, label in
+                      (("python", "Python"), ("pybullet", "pybullet")) if name in machine)
+    where = "; ".join(part for part in (
+        f"{machine.get('cpu', 'unknown CPU')}, {machine.get('cores', '?')} cores", about,
+        f"{result.seconds:.0f} s") if part)
+    lines = [f"The latest {result.mode} run ({where}), made by `{result.command}`:", "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for headline in headlines:
+        lines.append("| " + " | ".join(_cell(c) for c in headline.cells(result)) + " |")
+    return "\n".join(lines)
+
+
+def find_block(lines):
+    """Where the generated block is: the indices of its :data:`START` and :data:`END` lines.
+
+    Parameters
+    ----------
+    lines : list of str
+        The README's lines.
+
+    Returns
+    -------
+    (int, int)
+
+    Raises
+    ------
+    ValueError
+        If ``lines`` do not hold exactly one :data:`START` line followed by one :data:`END`.
+
+    >>> find_block(["# Title", START, "| a |", END, "more"])
+    (1, 3)
+    >>> find_block(["# Title", "no table here"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: the README must hold one '<!-- bench:start -->' line and, after it, ... got 0 and 0
+    """
+    starts = [i for i, line in enumerate(lines) if line.strip() == START]
+    ends = [i for i, line in enumerate(lines) if line.strip() == END]
+    if len(starts) != 1 or len(ends) != 1 or ends[0] < starts[0]:
+        raise ValueError(f"the README must hold one {START!r} line and, after it, one {END!r} "
+                         f"line; got {len(starts)} and {len(ends)}")
+    return starts[0], ends[0]
+
+
+def update_readme(text, result, headlines=HEADLINES):
+    """``text`` with the block between :data:`START` and :data:`END` written from ``result``.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` lacks the markers (:func:`find_block`) or ``result`` a row
+        (:func:`readme_table`).
+    """
+    lines = text.split("\n")
+    start, end = find_block(lines)
+    return "\n".join(lines[:start + 1] + readme_table(result, headlines).split("\n") + lines[end:])
+
+
+def write_readme(path, result, headlines=HEADLINES):
+    """Rewrite the README at ``path`` with the block written from ``result`` (see
+    :func:`update_readme`); the rest of the file is left as it is."""
+    path = Path(path)
+    path.write_text(update_readme(path.read_text(encoding="utf-8"), result, headlines),
+                    encoding="utf-8")
+
+
+def _values(rows):
+    units = {row.unit for row in rows}
+    if len(units) == 1 and "" not in units:
+        unit = units.pop()
+        return " / ".join(row.text().removesuffix(f" {unit}") for row in rows) + f" {unit}"
+    return " / ".join(row.text() for row in rows)
+
+
+def _requirement(rows):
+    """The rows' shared requirement with ✓ if every row meets it, ✗ if one does not."""
+    limits = {(row.limit, row.below, row.unit) for row in rows if row.limit is not None}
+    if not limits:
+        return ""
+    if len(limits) > 1:
+        return "; ".join(row.requirement() for row in rows)
+    meets = [row.meets for row in rows]
+    mark = " ✗" if False in meets else (" ✓" if all(meets) else "")
+    return rows[0].requirement().rstrip(" ✓✗") + mark
