@@ -153,9 +153,10 @@ def readme_table(result, headlines=HEADLINES):
     machine = result.machine
     about = ", ".join(f"{label} {machine[name]}" for name, label in
                       (("python", "Python"), ("pybullet", "pybullet")) if name in machine)
-    where = "; ".join(part for part in (
-        f"{machine.get('cpu', 'unknown CPU')}, {machine.get('cores', '?')} cores", about,
-        f"{result.seconds:.0f} s") if part)
+    cpu = f"{machine.get('cpu', 'unknown CPU')}, {machine.get('cores', '?')} cores"
+    if machine.get("load", "unknown") != "unknown":  # a shared machine's timings depend on it
+        cpu += f", load {machine['load'].split()[0]} as it started"
+    where = "; ".join(part for part in (cpu, about, f"{result.seconds:.0f} s") if part)
     lines = [f"The latest {result.mode} run ({where}), made by `{result.command}`:", "",
              "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for headline in headlines:
