@@ -199,12 +199,20 @@ def symbolic_jacobian():
 
 def _lambdify_rows(matrix):
     """Turn a SymPy matrix into ``f(q)`` for ``q`` of shape ``(n, 4)`` -> ``(n, *matrix.shape)``."""
-    function = sympy.lambdify(JOINT_SYMBOLS, list(matrix), modules="numpy", cse=True)
+    entries = list(matrix)
+    # Only the entries that depend on q are lambdified (with common subexpressions shared);
+    # the constant ones (the zeros, 5/2) are filled in from a template, so one call costs one
+    # pass over the expressions and two array copies: it runs inside every fit and control tick.
+    varying = [i for i, entry in enumerate(entries) if entry.free_symbols]
+    template = np.array([0.0 if i in varying else float(entry) for i, entry in enumerate(entries)])
+    function = sympy.lambdify(JOINT_SYMBOLS, [entries[i] for i in varying], modules="numpy",
+                              cse=True)
     shape = matrix.shape
 
     def evaluate(q):
-        entries = function(*q.T)
-        rows = np.stack(np.broadcast_arrays(*entries, q[:, 0]), axis=-1)[:, :-1]
+        rows = np.tile(template, (len(q), 1))
+        if varying:
+            rows[:, varying] = np.stack(function(*q.T), axis=-1)
         return rows.reshape((len(q),) + shape)
 
     return evaluate
@@ -212,32 +220,34 @@ def _lambdify_rows(matrix):
 
 @functools.lru_cache(maxsize=None)
 def _numeric():
+    """The numeric functions: end effector and its Jacobian, and all points and Jacobians."""
     points = _symbolic_points()
     jacobians = _symbolic_jacobians()
-    return ({name: _lambdify_rows(p[:, 0]) for name, p in points.items()},
-            {name: _lambdify_rows(j) for name, j in jacobians.items()})
+    # All points in one function (and all Jacobians in another) share their subexpressions.
+    all_points = sympy.Matrix.vstack(*[points[name].T for name in POINT_NAMES])
+    all_jacobians = sympy.Matrix.vstack(*[jacobians[name] for name in POINT_NAMES])
+    return (_lambdify_rows(points["red"][:, 0]), _lambdify_rows(jacobians["red"]),
+            _lambdify_rows(all_points), _lambdify_rows(all_jacobians))
 
 
 def _fk(q):
     """FK for already-checked ``(n, 4)`` angles -> ``(n, 3)``; the inner-loop version."""
-    return _numeric()[0]["red"](q).reshape(len(q), 3)
+    return _numeric()[0](q).reshape(len(q), 3)
 
 
 def _jacobian(q):
     """Jacobian for already-checked ``(n, 4)`` angles -> ``(n, 3, 4)``."""
-    return _numeric()[1]["red"](q)
+    return _numeric()[1](q)
 
 
 def _points(q):
     """All sphere centres for checked ``(n, 4)`` angles -> ``(n, 4, 3)``, base to end effector."""
-    functions = _numeric()[0]
-    return np.stack([functions[name](q).reshape(len(q), 3) for name in POINT_NAMES], axis=1)
+    return _numeric()[2](q)
 
 
 def _point_jacobians(q):
     """Jacobians of all sphere centres for checked ``(n, 4)`` angles -> ``(n, 4, 3, 4)``."""
-    functions = _numeric()[1]
-    return np.stack([functions[name](q) for name in POINT_NAMES], axis=1)
+    return _numeric()[3](q).reshape(len(q), len(POINT_NAMES), 3, 4)
 
 
 def joint_jacobians(q, *, check=True):
