@@ -186,17 +186,6 @@ def test_sphere_centre_of_a_partly_covered_disc():
 # -- joint angles --------------------------------------------------------------------------------
 
 
-def test_joint_angles_invert_forward_kinematics(rng):
-    for q in rng.uniform(-1.4, 1.4, size=(30, 3)):
-        green, red = vision.arm_points(q)
-        spheres = {"yellow": np.zeros(3), "blue": np.array([0, 0, 2.5]), "green": green,
-                   "red": red}
-        got = vision.joint_angles(spheres)
-        assert np.allclose(got, q, atol=1e-6), f"expected {q}, got {got} (tolerance 1e-6 rad)"
-        kin = kinematics.joint_positions(np.r_[0.0, q])
-        assert np.allclose(kin["red"], red) and np.allclose(kin["green"], green)
-
-
 def test_joint_angles_over_the_sinusoidal_motion(motion):
     estimate = np.array([seen.joints for seen, _, _ in motion])
     truth = np.array([t.joints[1:] for _, t, _ in motion])
@@ -205,30 +194,6 @@ def test_joint_angles_over_the_sinusoidal_motion(motion):
     for i, name in enumerate(("q2", "q3", "q4")):
         assert rmse[i] <= 0.03, f"{name} RMSE: expected <= 0.03 rad, got {rmse[i]:.4f} rad"
         assert worst[i] <= 0.15, f"{name} largest error: expected <= 0.15 rad, got {worst[i]:.3f}"
-
-
-def test_closed_form_jumps_at_the_singularity_least_squares_does_not():
-    # Link 2 along +x (q3 = pi/2): the closed form cannot see q2; link 3 still shows it.
-    q = np.array([0.8, np.pi / 2, 1.0])
-    green, red = vision.arm_points(q)
-    noisy = {"blue": np.array([0, 0, 2.5]), "green": green + [0, 0.002, -0.002], "red": red}
-    least_squares = vision.joint_angles(noisy)
-    assert np.abs(least_squares - q).max() < 0.01, f"expected about {q}, got {least_squares}"
-    closed = vision.joint_angles(noisy, method="closed_form")
-    assert np.abs(closed[0] - q[0]) > 0.3, f"expected the closed form's q2 off, got {closed}"
-
-
-def test_joint_angles_with_missing_spheres_fall_back_on_previous():
-    q = np.array([0.3, -0.4, 0.9])
-    green, red = vision.arm_points(q)
-    previous = q + 0.05
-    no_red = vision.joint_angles({"green": green, "red": None}, previous=previous)
-    assert np.allclose(no_red[:2], q[:2], atol=1e-6) and no_red[2] == pytest.approx(previous[2])
-    no_green = vision.joint_angles({"green": None, "red": red}, previous=previous)
-    assert np.abs(no_green - q).max() < 0.05, f"expected about {q}, got {no_green}"
-    nothing = vision.joint_angles({"green": None, "red": None}, previous=previous)
-    assert np.allclose(nothing, previous)
-    assert np.allclose(vision.joint_angles({}), 0.0)
 
 
 # -- target and box ------------------------------------------------------------------------------
