@@ -27,7 +27,7 @@ array([ 0.4, -0.3,  0.6])
 """
 
 from ivrkit.vision.angles import METHODS, arm_points, closed_form_angles, joint_angles
-from ivrkit.vision.colours import COLOURS, HUE_BANDS, Frame, classify, colour_mask
+from ivrkit.vision.colours import COLOURS, HUE_BANDS, LabelledImage, classify, colour_mask
 from ivrkit.vision.detection import Blob, blob, find_spheres, fit_circle, sphere_centre
 from ivrkit.vision.matching import TemplateMatch, match_templates, template_masks
 from ivrkit.vision.observe import Observation, observe
@@ -43,7 +43,7 @@ from ivrkit.vision.reconstruction import (
 from ivrkit.vision.target import find_box, find_target, locate_box, locate_target
 
 __all__ = [
-    "COLOURS", "HUE_BANDS", "METHODS", "PARENTS", "Blob", "Frame", "Observation",
+    "COLOURS", "HUE_BANDS", "METHODS", "PARENTS", "Blob", "LabelledImage", "Observation",
     "TemplateMatch", "arm_points", "blob", "classify", "closed_form_angles", "colour_mask",
     "find_box", "find_spheres", "find_target", "fit_circle", "intersect_rays", "joint_angles",
     "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target", "match_templates",

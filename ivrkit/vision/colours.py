@@ -74,12 +74,13 @@ for _colour, _bands in HUE_BANDS.items():
         _HUE_LUT[_low:_high + 1] = _LABELS[_colour]
 
 @dataclass(frozen=True)
-class Frame:
-    """One image, classified once: every pixel's label, and the coloured pixels by colour.
+class LabelledImage:
+    """One image, labelled once: every pixel's label, and the coloured pixels by colour.
 
-    Build it with :func:`classify`; the detectors take a Frame so that a pipeline converts each
-    image to HSV only once, and only around the coloured parts: a quarter-resolution pass finds
-    the box that holds every coloured pixel, and only that box is converted at full resolution.
+    Build it with :func:`classify`; the detectors take a LabelledImage so that a pipeline
+    converts each image to HSV only once, and only around the coloured parts: a
+    quarter-resolution pass finds the box that holds every coloured pixel, and only that box
+    is converted at full resolution.
 
     Attributes
     ----------
@@ -112,7 +113,7 @@ class Frame:
 
     def __repr__(self):
         counts = ", ".join(f"{c}={len(p)}" for c, p in self.pixels.items())
-        return f"Frame({self.shape[1]}x{self.shape[0]}, {counts})"
+        return f"LabelledImage({self.shape[1]}x{self.shape[0]}, {counts})"
 
 
 def classify(image):
@@ -124,7 +125,7 @@ def classify(image):
 
     Returns
     -------
-    Frame
+    LabelledImage
 
     Raises
     ------
@@ -164,7 +165,7 @@ def _classify(image):
         points = cv2.findNonZero((labels == label).view(np.uint8))
         points = np.zeros((0, 2), np.int32) if points is None else points.reshape(-1, 2)
         pixels[colour] = points + np.array([u0, v0], np.int32)
-    return Frame(shape=(height, width), offset=(u0, v0), labels=labels, pixels=pixels)
+    return LabelledImage(shape=(height, width), offset=(u0, v0), labels=labels, pixels=pixels)
 
 
 def _labels(hsv):

@@ -71,12 +71,12 @@ class Blob:
                 f"{int(self.free.sum())}/{len(self.edges)} free edges)")
 
 
-def blob(frame, colour, points=None):
-    """Collect one colour's pixels of a :class:`Frame` and the edges around them.
+def blob(labelled, colour, points=None):
+    """Collect one colour's pixels of a :class:`LabelledImage` and the edges around them.
 
     Parameters
     ----------
-    frame : Frame
+    labelled : LabelledImage
     colour : str
         One of :data:`COLOURS`.
     points : (n, 2) int, optional
@@ -95,15 +95,15 @@ def blob(frame, colour, points=None):
     Blob('blue', 12 pixels, 14/14 free edges)
     """
     check_choice("colour", colour, COLOURS)
-    points = frame.pixels[colour] if points is None else np.asarray(points)
+    points = labelled.pixels[colour] if points is None else np.asarray(points)
     if len(points) < MIN_PIXELS:
         return None
-    height, width = frame.shape
+    height, width = labelled.shape
     u0, v0 = max(points[:, 0].min() - 1, 0), max(points[:, 1].min() - 1, 0)
     u1, v1 = min(points[:, 0].max() + 2, width), min(points[:, 1].max() + 2, height)
     # Pad by one pixel of background so that edges at the image border count as free.
     labels = np.zeros((v1 - v0 + 2, u1 - u0 + 2), np.uint8)
-    labels[1:-1, 1:-1] = frame.labels_in(u0, v0, u1, v1)
+    labels[1:-1, 1:-1] = labelled.labels_in(u0, v0, u1, v1)
     own = np.zeros(labels.shape, bool)
     own[points[:, 1] - v0 + 1, points[:, 0] - u0 + 1] = True
     h, w = labels.shape[0] - 2, labels.shape[1] - 2
@@ -331,11 +331,11 @@ def _check_radii(radii):
     return radii
 
 
-def _find_spheres(frame, radii):
-    """Centres and occlusion flags of the spheres in a classified frame."""
+def _find_spheres(labelled, radii):
+    """Centres and occlusion flags of the spheres in a labelled image."""
     centres, occluded = {}, {}
     for colour in world.SPHERE_COLOURS:
-        found = blob(frame, colour)
+        found = blob(labelled, colour)
         if found is None:
             centres[colour], occluded[colour] = None, False
             continue

@@ -169,13 +169,13 @@ def match_templates(image):
     return _match(_classify(image))
 
 
-def _match(frame):
-    points = frame.pixels["orange"]
+def _match(labelled):
+    points = labelled.pixels["orange"]
     if len(points) < 4:
         return None
     templates = _scaled_templates()
     half = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2
-    height, width = frame.shape
+    height, width = labelled.shape
     # Template centres: over the orange's bounding box. Pixels: that, plus half a template.
     u0 = max(points[:, 0].min() - _CENTRE_MARGIN, 0)
     v0 = max(points[:, 1].min() - _CENTRE_MARGIN, 0)
@@ -186,7 +186,7 @@ def _match(frame):
     orange[points[:, 1] - v0 + hv, points[:, 0] - u0 + hu] = 1.0
     # Known pixels: orange or background. Where another part is in front the orange may go on
     # behind it, so those pixels take no part in the score.
-    known = frame.labels_in(u0 - hu, v0 - hv, u1 + hu, v1 + hv) == _BACKGROUND
+    known = labelled.labels_in(u0 - hu, v0 - hv, u1 + hu, v1 + hv) == _BACKGROUND
     known = np.maximum(known.astype(np.float32), orange)
     responses, scales = _responses(orange, known, templates, (hv, hu))
     sphere_map, box_map = responses["sphere"], responses["box"]

@@ -94,9 +94,9 @@ def observe(images, cameras, *, previous=None, method="least_squares"):
     previous = None if previous is None else check_array("previous", previous, (3,))
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
-    frames = [_classify(image) for image in images]
-    spheres, uv = _locate_spheres(frames, cameras)
-    orange = [_detect(frame) for frame in frames]
+    labelled_images = [_classify(image) for image in images]
+    spheres, uv = _locate_spheres(labelled_images, cameras)
+    orange = [_detect(labelled) for labelled in labelled_images]
     pixels = tuple(dict(uv[k], target=orange[k].target, box=orange[k].box) for k in (0, 1))
     return Observation(spheres=spheres, joints=_joint_angles(spheres, previous, method),
                        target=_locate_target(orange, cameras), box=_locate_box(orange, cameras),

@@ -257,8 +257,8 @@ def locate_spheres_naive(images):
     >>> spheres["red"].round(1)              # truly (0, 0, 9): perspective shrinks it
     array([0. , 0. , 8.9])
     """
-    frames = [_classify(image) for image in _check_images(images)]
-    centres = [_find_spheres(frame, {})[0] for frame in frames]
+    labelled_images = [_classify(image) for image in _check_images(images)]
+    centres = [_find_spheres(labelled, {})[0] for labelled in labelled_images]
     if any(c[name] is None for c in centres for name in ("yellow", "blue")):
         return dict.fromkeys(world.SPHERE_COLOURS)
     scale = np.mean([naive_scale(c["yellow"], c["blue"]) for c in centres])
@@ -319,13 +319,14 @@ def locate_spheres(images, cameras):
     """
     images = _check_images(images)
     cameras = _check_cameras(cameras)
-    frames = [_classify(image) for image in images]
-    return _locate_spheres(frames, cameras)[0]
+    labelled_images = [_classify(image) for image in images]
+    return _locate_spheres(labelled_images, cameras)[0]
 
 
-def _locate_spheres(frames, cameras):
-    """Sphere positions and, per camera, their pixel centres for classified frames."""
-    blobs = [{colour: blob(frame, colour) for colour in world.SPHERE_COLOURS} for frame in frames]
+def _locate_spheres(labelled_images, cameras):
+    """Sphere positions and, per camera, their pixel centres for labelled images."""
+    blobs = [{colour: blob(labelled, colour) for colour in world.SPHERE_COLOURS}
+             for labelled in labelled_images]
     circles = [{colour: None if b is None else _sphere_circle(b, None)
                 for colour, b in camera_blobs.items()} for camera_blobs in blobs]
     uv = [{colour: None if c is None else c[0] for colour, c in camera.items()}
@@ -339,7 +340,7 @@ def _locate_spheres(frames, cameras):
         if len(seen) == 1 and anchor is not None:
             k = seen[0]
             located[colour] = _hidden_on_ray(cameras[k], uv[k][colour], anchor, length,
-                                             frames[1 - k], cameras[1 - k], colour)
+                                             labelled_images[1 - k], cameras[1 - k], colour)
             continue
         if len(seen) < 2:
             located[colour] = None
@@ -408,7 +409,7 @@ def _on_ray_at_distance(camera, uv, anchor, length, score):
     return max(candidates, key=score)
 
 
-def _hidden_on_ray(camera, uv, anchor, length, other_frame, other_camera, colour):
+def _hidden_on_ray(camera, uv, anchor, length, other_labelled, other_camera, colour):
     """Place a sphere that only ``camera`` sees: on its ray, one link length (within
     :data:`LINK_TOLERANCE`) from ``anchor``, and hidden from the other camera.
 
@@ -432,7 +433,7 @@ def _hidden_on_ray(camera, uv, anchor, length, other_frame, other_camera, colour
     if not keep.any():
         return origin - half_b * direction
     s, points, misfit = s[keep], points[keep], misfit[keep]
-    hidden = np.array([_hidden_fraction(other_frame, other_camera, p, colour) for p in points])
+    hidden = np.array([_hidden_fraction(other_labelled, other_camera, p, colour) for p in points])
     best = hidden >= min(HIDDEN, hidden.max() - 0.02)
     # Contiguous stretches of the best samples (a gap in s splits them).
     breaks = np.nonzero(np.diff(np.nonzero(best)[0]) > 1)[0] + 1
@@ -444,7 +445,7 @@ def _hidden_on_ray(camera, uv, anchor, length, other_frame, other_camera, colour
     return points[chosen[len(chosen) // 2]]
 
 
-def _hidden_fraction(frame, camera, point, colour):
+def _hidden_fraction(labelled, camera, point, colour):
     """Fraction of the disc where ``colour``'s sphere at ``point`` would appear that shows
     something else."""
     radius = world.SPHERE_RADII[colour]
@@ -453,14 +454,14 @@ def _hidden_fraction(frame, camera, point, colour):
     if not np.all(np.isfinite(uv)) or depth <= radius:
         return 0.0
     rho = max(camera.focal_length * radius / depth, 1.0)
-    height, width = frame.shape
+    height, width = labelled.shape
     u0, v0 = int(max(np.floor(uv[0] - rho), 0)), int(max(np.floor(uv[1] - rho), 0))
     u1, v1 = int(min(np.ceil(uv[0] + rho) + 1, width)), int(min(np.ceil(uv[1] + rho) + 1, height))
     if u1 <= u0 or v1 <= v0:
         return 0.0
     vv, uu = np.mgrid[v0:v1, u0:u1]
     inside = (uu - uv[0]) ** 2 + (vv - uv[1]) ** 2 <= rho ** 2
-    covered = frame.labels_in(u0, v0, u1, v1) != _BACKGROUND
+    covered = labelled.labels_in(u0, v0, u1, v1) != _BACKGROUND
     return float(covered[inside].mean()) if inside.any() else 0.0
 
 

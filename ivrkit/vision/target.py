@@ -50,11 +50,11 @@ def _box_footprint(match, points):
     return result
 
 
-def _pieces(frame, match):
+def _pieces(labelled, match):
     """The orange pixels of the match region and the connected piece each belongs to."""
     u0, v0 = match.offset
     height, width = match.mask.shape
-    points = frame.pixels["orange"]
+    points = labelled.pixels["orange"]
     points = points[(points[:, 0] < u0 + width) & (points[:, 1] < v0 + height)]
     _, pieces = cv2.connectedComponents(match.mask.astype(np.uint8), connectivity=8)
     return points, pieces[points[:, 1] - v0, points[:, 0] - u0]
@@ -99,15 +99,15 @@ class _Orange:
     match: TemplateMatch      # or None without orange
 
 
-def _detect(frame):
-    """Target and box in one classified frame."""
-    match = _match(frame)
+def _detect(labelled):
+    """Target and box in one labelled image."""
+    match = _match(labelled)
     if match is None:
         return _Orange(None, float("nan"), None, None)
-    points, piece = _pieces(frame, match)
+    points, piece = _pieces(labelled, match)
     target, radius = None, float("nan")
     if match.sphere is not None:
-        found = blob(frame, "orange", _sphere_pixels(points, piece, match))
+        found = blob(labelled, "orange", _sphere_pixels(points, piece, match))
         if found is None:
             target, radius = match.sphere, _sphere_radius() * match.sphere_scale
         else:
