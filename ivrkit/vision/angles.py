@@ -43,8 +43,8 @@ the green and the red sphere,
     \\min_{q \\,\\in\\, \\text{limits}} \\lVert g(q) - g \\rVert^2 + \\lVert r(q) - r \\rVert^2
 
 by Gauss–Newton from several starts at once — q2 read off link 2, q2 read off link 3 (the one
-within the limits), and the previous estimate if there is one — each with q3 from link 2 and
-the q4 that goes with its own q2, and keeps the best fit. Where the spheres cannot tell two
+within the limits), and the previous estimate's q2 if there is one — each with q3 from link 2
+and the q4 that goes with its own q2, and keeps the best fit. Where the spheres cannot tell two
 fits apart (q3 = ±π/2 with q4 = 0 leaves q2 free) any of them is right, and the one that
 continues ``previous`` is kept.
 
@@ -195,24 +195,27 @@ def _q2_from_link3(d, e):
 
 
 def _starts(blue, green, red, previous):
-    """``(n, 3)`` starts for the fit: q2 from link 2, q2 from link 3, and ``previous``.
+    """``(n, 3)`` starts for the fit: q2 from ``previous`` (first), from link 2 and from link 3.
 
-    Each takes q3 from link 2 and the q4 that goes with its own q2, so that a q2 from one link
-    never comes with the sign of q4 that only fits the other branch.
+    Each takes q3 from link 2, which always shows it, and the q4 that goes with its own q2, so
+    that a q2 never comes with the sign of q4 that only fits the other branch (with red missing,
+    q4 is ``previous[2]`` or 0).
     """
     d = _unit(green - blue)
     q3 = np.arctan2(d[0], np.hypot(d[1], d[2]))
-    q2 = np.array([np.arctan2(-d[1], d[2])])
-    if red is None or _coincide(red, green):
-        q4 = np.array([0.0 if previous is None else previous[2]])
-    else:
+    q2 = [np.arctan2(-d[1], d[2])]
+    usable_red = red is not None and not _coincide(red, green)
+    if usable_red:
         e = _unit(red - green)
-        q2 = np.append(q2, _q2_from_link3(d, e))
-        q4 = _q4(d, e, q2, q3)
-    starts = np.column_stack([q2, np.full(len(q2), q3), q4])
+        q2.append(_q2_from_link3(d, e))
     if previous is not None:
-        starts = np.vstack([previous, starts])
-    return np.clip(starts, _LOW, _HIGH)
+        q2.insert(0, previous[0])
+    q2 = np.array(q2)
+    if usable_red:
+        q4 = _q4(d, e, q2, q3)
+    else:
+        q4 = np.full(len(q2), 0.0 if previous is None else previous[2])
+    return np.clip(np.column_stack([q2, np.full(len(q2), q3), q4]), _LOW, _HIGH)
 
 
 def _fit(starts, green, red):
@@ -265,7 +268,7 @@ def joint_angles(spheres, *, previous=None, method="least_squares"):
         The last estimate (e.g. the previous tick's). It stands in for what the spheres cannot
         tell: with green missing q2, q3 come from fitting red alone starting at ``previous``;
         with red missing q4 is ``previous[2]``; with both missing the result is ``previous``
-        (within the limits). Without it those fall back to 0. With all the spheres it is one
+        (within the limits). Without it those fall back to 0. With green there, its q2 is one
         more start of the fit, kept when it fits as well as the best (within
         :data:`CONTINUITY_TOLERANCE`).
     method : {"least_squares", "closed_form"}
