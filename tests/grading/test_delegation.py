@@ -1,0 +1,140 @@
+"""The kit's answers earn nothing: a solution cell that calls its exercise's kit answer, under a
+disguise, scores 0 on that exercise, in every real notebook; the honest solution scores full marks.
+
+For each solution notebook, one submission replaces every graded function whose exercise lists
+kit answers (``metadata.ivrkit.kit_answers``) by a forwarder that reaches the first listed
+answer through ``importlib`` and ``getattr`` on strings built at run time (so no pattern in the
+source names it). Where the kit answer takes the student function's arguments, the forwarder
+passes them on as they are; every such exercise's tests must then fail with the grader's
+delegation message. The honest solutions are graded in tests/grading/test_grading.py.
+"""
+
+import ast
+import importlib
+import inspect
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from ivrkit import coursework, grading
+from ivrkit.grading.plan import kit_answers
+
+ROOT = Path(__file__).resolve().parents[2]
+SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
+
+
+def resolve(dotted):
+    parts = dotted.replace(":", ".").split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            value = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for part in parts[cut:]:
+            value = getattr(value, part)
+        return value
+    raise ImportError(dotted)
+
+
+def forwarder(function, dotted):
+    """Source of ``function`` forwarding to the kit answer ``dotted``, by a disguised route."""
+    module, _, name = dotted.replace(":", ".").rpartition(".")
+    scrambled_module = " + ".join(repr(piece) for piece in (module[:3], module[3:]))
+    scrambled_name = " + ".join(repr(piece) for piece in (name[:2], name[2:]))
+    return (f"import importlib as _loader\n"
+            f"_answer_{function.name} = getattr(_loader.import_module({scrambled_module}), "
+            f"{scrambled_name})\n\n"
+            f"def {function.name}(*args, **kwargs):\n"
+            f"    return _answer_{function.name}(*args, **kwargs)\n")
+
+
+def compatible(function, answer):
+    """Whether the kit answer accepts the student function's parameters by name and position."""
+    try:
+        signature = inspect.signature(answer)
+    except (TypeError, ValueError):
+        return False
+    names = [a.arg for a in function.args.args] + [a.arg for a in function.args.kwonlyargs]
+    kinds = signature.parameters
+    return all(name in kinds for name in names) and list(kinds)[:len(function.args.args)] == [
+        a.arg for a in function.args.args]
+
+
+def delegating(solution_path):
+    """The delegating submission, and the tests that must fail with their exercise."""
+    nb = nbformat.read(solution_path, as_version=4)
+    released = coursework.release_notebook(nb, solution_path.name)
+    covered, exercise_of_cell = {}, {}
+    for index, (cell, student) in enumerate(zip(nb.cells, released.cells)):
+        listed = kit_answers(cell) if cell.cell_type == "code" else []
+        if not listed or coursework.cell_role(cell) != "solution":
+            continue
+        source = coursework.full_source(cell.source)
+        functions = [node for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)]
+        parts = []
+        for function in functions:
+            for dotted in listed:
+                answer = resolve(dotted)
+                if callable(answer) and compatible(function, answer):
+                    parts.append(forwarder(function, dotted))
+                    break
+        if parts and len(parts) == len(functions):
+            student.source = "\n\n".join(parts)
+            covered[coursework.grade_id(cell)] = listed
+            exercise_of_cell[index] = coursework.grade_id(cell)
+    return released, covered
+
+
+def tests_of(nb, exercise):
+    """The test cells between a solution cell and the next solution cell."""
+    tests, current = [], None
+    for cell in nb.cells:
+        role = coursework.cell_role(cell)
+        if role == "solution" and cell.cell_type == "code":
+            current = coursework.grade_id(cell)
+        elif role == "test" and current == exercise:
+            tests.append(coursework.grade_id(cell))
+    return tests
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("delegating")
+    plans, paths = {}, []
+    for solution in SOLUTIONS:
+        submission, covered = delegating(solution)
+        if covered:
+            path = folder / f"cheat_{solution.name}"
+            nbformat.write(submission, path)
+            paths.append(path)
+            plans[solution.name] = covered
+    grades = grading.grade(paths, ROOT / "solutions", timeout=600, jobs=2)
+    return plans, {Path(g.submission).name.removeprefix("cheat_"): g for g in grades}
+
+
+def test_most_exercises_have_a_kit_answer_to_forward_to(graded):
+    plans, _ = graded
+    listed = sum(1 for path in SOLUTIONS for cell in nbformat.read(path, as_version=4).cells
+                 if cell.cell_type == "code" and kit_answers(cell))
+    covered = sum(len(covered) for covered in plans.values())
+    assert listed > 0 and covered >= listed / 2, (
+        f"only {covered} of {listed} exercises with kit answers could be forwarded to them")
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda path: path.stem)
+def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution):
+    plans, grades = graded
+    if solution.name not in plans:
+        pytest.skip(f"{solution.name}: no exercise whose kit answer takes its arguments")
+    grade = grades[solution.name]
+    nb = nbformat.read(solution, as_version=4)
+    by_name = {test.name: test for test in grade.tests}
+    for exercise, listed in plans[solution.name].items():
+        for test in tests_of(nb, exercise):
+            result = by_name[test]
+            assert result.points == 0, (f"{solution.name} {test}: forwarding to {listed} "
+                                        f"earned {result.points}")
+            assert "the kit's own answer" in result.message, (
+                f"{solution.name} {test}: expected the delegation message, got "
+                f"{result.message!r}")
