@@ -1,11 +1,13 @@
 """Grading submissions against the solution notebooks' tests (the instructor's side).
 
 ``python -m ivrkit grade SUBMISSION.ipynb ... [--solutions DIR] [--out gradebook.csv] [--json]
-[--timeout SECONDS] [--jobs N]`` matches each submission to its solution notebook by file name
-(``s1234_03_angle_estimation.ipynb`` -> ``03_angle_estimation``), runs it in a fresh kernel in
-a temporary copy of its folder, and reports points per test and per notebook. ``--out`` writes
+[--timeout SECONDS] [--jobs N] [--sandbox {auto,bubblewrap,none}] [--memory 3G]`` matches each
+submission to its solution notebook by file name (``s1234_03_angle_estimation.ipynb`` ->
+``03_angle_estimation``), runs it in a fresh kernel in a temporary copy of its folder, in a
+sandbox where there is one, and reports points per test and per notebook. ``--out`` writes
 a CSV gradebook atomically and a Markdown feedback file per submission into ``feedback/``
-beside it. In a notebook, students call :func:`ivrkit.coursework.check_my_work` to run the visible tests.
+beside it.
+In a notebook, students call :func:`ivrkit.coursework.check_my_work` to run the visible tests.
 
 How a submission is kept from earning points it did not earn
 ------------------------------------------------------------
@@ -38,6 +40,12 @@ How a submission is kept from earning points it did not earn
    ``flags`` for the instructor to review. Limit: code running in the same process can, in
    principle, defeat any in-process guard; code written to attack this grader is caught by
    the flags and by an instructor's eye, not by proof.
+7. What the kernel can reach outside itself is walled off (:mod:`ivrkit.grading.sandbox`): on
+   Linux with bubblewrap it sees only the copy of the submission's folder, Python and the
+   kit; not the solutions, the other submissions, the instructor's files or the network; its
+   memory, processes and files are limited. Without a sandbox (``--sandbox none``, or no
+   bwrap, e.g. on macOS and Windows), every grade says ``"sandbox": "none"``: the kernel ran
+   as the instructor, and code that reads the solutions from disk could score.
 
 Modules, in the order a grade is made:
 
@@ -45,6 +53,7 @@ Modules, in the order a grade is made:
   write the gradebook (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
 - :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`);
 - :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
+- :mod:`ivrkit.grading.sandbox` — the kernel's walls and limits (bubblewrap, control groups);
 - :mod:`ivrkit.grading.report` — the gradebook and the feedback files;
 - :mod:`ivrkit.grading.kernel` — the guard, sent as text into the grading kernel (standard
   library only).

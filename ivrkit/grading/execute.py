@@ -5,7 +5,8 @@ error outputs and the guard's verdicts (a submission that prints megabytes costs
 here). A step that outlives its timeout is interrupted, and its kernel killed if the interrupt
 does not stop it; when the kernel dies (``os._exit``, a crash, a kill) a new one replays the
 steps before, except tests and the step that killed it, and the run goes on after that step.
-Once one part of a test fails, its other parts are skipped.
+Once one part of a test fails, its other parts are skipped. With a
+:class:`ivrkit.grading.sandbox.Sandbox`, every kernel of the run starts in it.
 """
 
 import asyncio
@@ -39,7 +40,19 @@ def _client_class():
     from nbclient import NotebookClient
 
     class FilteringClient(NotebookClient):
-        """Keeps error outputs and the guard's verdicts; drops everything else unread."""
+        """Keeps error outputs and the guard's verdicts; drops everything else unread.
+
+        ``kernel_manager`` (a function, or None for nbclient's own) makes the kernel manager:
+        the sandbox's, when the kernel runs in one.
+        """
+
+        kernel_manager = None
+
+        def create_kernel_manager(self):
+            if self.kernel_manager is None:
+                return super().create_kernel_manager()
+            self.km = self.kernel_manager()
+            return self.km
 
         def output(self, outs, msg, display_id, cell_index):
             kind, content = msg["msg_type"], msg["content"]
@@ -94,13 +107,18 @@ async def _responsive(client, grace):
         return False
 
 
-async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
+async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace, sandbox):
+    env = dict(os.environ, MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1")
+    with sandbox.kernels(cwd, kernel_name, env) as kernels:
+        return await _run_steps(steps, cwd, timeout, kernel_name, max_restarts, grace, kernels)
+
+
+async def _run_steps(steps, cwd, timeout, kernel_name, max_restarts, grace, kernels):
     import nbformat
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
     outcomes = [Outcome() for _ in steps]
     skip, failed, start, restarts = set(), set(), 0, 0
-    env = dict(os.environ, MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1")
     while start < len(steps) and restarts <= max_restarts:
         nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(s.source) for s in steps])
         replies = {}
@@ -110,10 +128,12 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
             store_widget_state=False, iopub_timeout=10, startup_timeout=120,
             on_cell_executed=lambda cell, cell_index, execute_reply: replies.__setitem__(
                 cell_index, execute_reply))
+        client.kernel_manager = kernels.manager
         resume = None
         # The kernel's own stdout and stderr (not the cells' outputs) go nowhere: a student
         # writing to file descriptors 1 and 2 must not flood the grader's terminal.
-        async with client.async_setup_kernel(cwd=str(cwd), env=env, stdout=subprocess.DEVNULL,
+        async with client.async_setup_kernel(cwd=str(cwd), env=kernels.env,
+                                             stdout=subprocess.DEVNULL,
                                              stderr=subprocess.DEVNULL):
             replay = [i for i in range(start) if i not in skip
                       and steps[i].kind in ("guard", "instructor", "student", "reset", "accept")]
@@ -144,7 +164,8 @@ async def _execute(steps, cwd, timeout, kernel_name, max_restarts, grace):
     return outcomes
 
 
-def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, grace=None):
+def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, grace=None,
+            sandbox=None):
     """Run a plan's steps in a fresh kernel in folder ``cwd``; return one :class:`Outcome` a step.
 
     Parameters
@@ -162,6 +183,13 @@ def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, gr
     grace : float, seconds, optional
         How long an interrupted step has to stop before its kernel is killed; by default
         half the timeout, at most 5 s.
+    sandbox : ivrkit.grading.sandbox.Sandbox, optional
+        Where the kernel runs; by default as this user, unsandboxed.
+
+    Raises
+    ------
+    ivrkit.grading.sandbox.SandboxError
+        If the sandbox asked for cannot be made.
 
     >>> from ivrkit.grading.plan import Plan
     >>> execute(Plan((), ()), ".")
@@ -169,5 +197,8 @@ def execute(plan, cwd, *, timeout=300, kernel_name="python3", max_restarts=3, gr
     """
     if not plan.steps:
         return []
+    from ivrkit.grading.sandbox import Sandbox
+
     grace = min(5.0, timeout / 2) if grace is None else grace
-    return asyncio.run(_execute(plan.steps, Path(cwd), timeout, kernel_name, max_restarts, grace))
+    return asyncio.run(_execute(plan.steps, Path(cwd), timeout, kernel_name, max_restarts, grace,
+                                sandbox or Sandbox()))

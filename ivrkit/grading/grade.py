@@ -12,6 +12,9 @@ from pathlib import Path
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
 from ivrkit.grading.report import NotebookGrade, write_feedback, write_gradebook
+from ivrkit.grading.sandbox import (Limits, Sandbox, SandboxError, choose_sandbox, describe,
+                                    hidden_paths, limit_message, limits_from)
+from ivrkit.grading.sandbox import add_arguments as add_sandbox_arguments
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
 _COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
@@ -103,8 +106,11 @@ def flags(sources):
     return tuple(found)
 
 
-def score(plan, outcomes, *, timeout=None):
+def score(plan, outcomes, *, timeout=None, limits=None):
     """Return ``(tests, notes)``: a :class:`TestResult` per test of the plan, and notes.
+
+    ``limits`` (:class:`ivrkit.grading.sandbox.Limits`) are the sandbox's, for the messages
+    of steps that hit one.
 
     >>> from ivrkit.grading.plan import Plan
     >>> score(Plan((), ()), [])
@@ -124,8 +130,9 @@ def score(plan, outcomes, *, timeout=None):
                 notes.append(f"the grader could not start: {outcome.ename} {outcome.evalue} "
                              f"({outcome.status})")
         elif step.kind == "student" and (outcome.status != "ok" or outcome.ename):
-            problem = explain(outcome.ename, outcome.evalue, status=outcome.status,
-                              timeout=timeout).replace("a test ", "it ")
+            problem = (limit_message(outcome.ename, outcome.evalue, limits) or explain(
+                outcome.ename, outcome.evalue, status=outcome.status, timeout=timeout)).replace(
+                "a test ", "it ")
             notes.append(f"your code in {step.label} did not run cleanly: {problem}")
         if step.kind in ("restore", "test"):
             by_test.setdefault(step.test, []).append((step, outcome))
@@ -143,20 +150,23 @@ def score(plan, outcomes, *, timeout=None):
                 status = outcome.status
                 if status == "ok" and not outcome.ename:
                     status = "incomplete"
-                message = explain(outcome.ename, outcome.evalue, status=status,
-                                  part=step.part or "visible", timeout=timeout)
+                message = limit_message(outcome.ename, outcome.evalue, limits,
+                                        step.part or "visible") or explain(
+                    outcome.ename, outcome.evalue, status=status, part=step.part or "visible",
+                    timeout=timeout)
             break
         passed = message == "passed"
         tests.append(TestResult(name, points if passed else 0.0, points, passed, message))
     return tuple(tests), tuple(dict.fromkeys(notes))
 
 
-def _ungraded(submission, notebook, message, tests=()):
-    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False)
+def _ungraded(submission, notebook, message, tests=(), sandbox="none"):
+    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False,
+                         sandbox=sandbox)
 
 
 def grade_submission(submission, solutions="solutions", *, timeout=300.0,
-                     kernel_name="python3"):
+                     kernel_name="python3", sandbox="auto", limits=None):
     """Grade one submission: run it in a fresh kernel with its solution notebook's tests.
 
     Parameters
@@ -169,24 +179,35 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
         How long one cell or test may run.
     kernel_name : str
         The Jupyter kernel to grade in.
+    sandbox : {"auto", "bubblewrap", "none"}
+        Where the kernel runs (:mod:`ivrkit.grading.sandbox`); ``"auto"``: in bubblewrap
+        where it works here, else unsandboxed. ``NotebookGrade.sandbox`` says which.
+    limits : ivrkit.grading.sandbox.Limits, optional
+        The sandbox's memory, process and file limits; :class:`Limits` () by default.
 
     Returns
     -------
     NotebookGrade
         ``graded`` is False when no solution matches or the grader itself failed.
 
+    Raises
+    ------
+    ivrkit.grading.sandbox.SandboxError
+        If ``sandbox="bubblewrap"`` and bubblewrap cannot run here.
+
     >>> grade_submission("mine.ipynb", "no/such/folder").notes
     ("solutions must be a folder of solution notebooks, got 'no/such/folder'",)
     """
     submission, solutions = Path(submission), Path(solutions)
+    kind, _ = choose_sandbox(sandbox)
     if not solutions.is_dir():
         return _ungraded(submission, "", f"solutions must be a folder of solution notebooks, "
-                                         f"got '{solutions}'")
+                                         f"got '{solutions}'", sandbox=kind)
     try:
         solution_path = match_solution(submission, sorted(solutions.glob("*.ipynb")))
         solution = coursework.read_notebook(solution_path)
     except ValueError as error:
-        return _ungraded(submission, "", str(error))
+        return _ungraded(submission, "", str(error), sandbox=kind)
     name = solution_path.stem
     try:
         notebook = coursework.read_notebook(submission)
@@ -195,11 +216,17 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
         tests = [TestResult(coursework.grade_id(cell), 0.0, coursework.cell_points(cell), False,
                             message)
                  for cell in solution.cells if coursework.cell_role(cell) == "test"]
-        return NotebookGrade(str(submission), name, tuple(tests), (message,))
-    return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name)
+        return NotebookGrade(str(submission), name, tuple(tests), (message,), sandbox=kind)
+    # Hidden from the kernel: the solutions, the submission's own folder (it gets a copy), and
+    # the grader's home, working folder and repository (hidden_paths adds those).
+    walls = Sandbox(kind, limits or Limits(),
+                    hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
+    return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
+                           walls)
 
 
-def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name):
+def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
+                    walls):
     from ivrkit.grading.execute import execute  # nbclient and IPython load only when grading
     from ivrkit.grading.plan import assemble
 
@@ -210,29 +237,41 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
         folder.mkdir()
         _copy_folder(submission.resolve().parent, folder)
         try:
-            outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name)
+            outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name,
+                               sandbox=walls)
         except Exception as error:  # the kernel could not start: no fault of the student's
             return _ungraded(submission, solution_path.stem,
-                             f"grading failed to run ({type(error).__name__}: {error})")
-    tests, notes = score(plan, outcomes, timeout=timeout)
-    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources))
+                             f"grading failed to run ({type(error).__name__}: {error})",
+                             sandbox=walls.kind)
+    tests, notes = score(plan, outcomes, timeout=timeout,
+                         limits=walls.limits if walls.kind != "none" else None)
+    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources),
+                         sandbox=walls.kind)
 
 
 def _grade_one(arguments):
-    submission, solutions, timeout, kernel_name = arguments
+    submission, solutions, timeout, kernel_name, sandbox, limits = arguments
     try:
-        return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name)
+        return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name,
+                                sandbox=sandbox, limits=limits)
     except Exception as error:  # one submission's grader failure must not stop the batch
-        return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})")
+        return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})",
+                         sandbox=sandbox)
 
 
-def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3"):
+def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3",
+          sandbox="auto", limits=None):
     """Grade submissions, ``jobs`` at a time; return their :class:`NotebookGrade` in order.
+
+    ``sandbox`` and ``limits`` are :func:`grade_submission`'s; ``"auto"`` is settled once for
+    the batch.
 
     Raises
     ------
     ValueError
-        If ``jobs`` is not a positive integer.
+        If ``jobs`` is not a positive integer, or ``sandbox`` not a mode.
+    ivrkit.grading.sandbox.SandboxError
+        If ``sandbox="bubblewrap"`` and bubblewrap cannot run here.
 
     >>> grade([], jobs=0)
     Traceback (most recent call last):
@@ -241,7 +280,9 @@ def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_n
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
-    work = [(str(path), str(solutions), timeout, kernel_name) for path in submissions]
+    kind, _ = choose_sandbox(sandbox)
+    work = [(str(path), str(solutions), timeout, kernel_name, kind, limits or Limits())
+            for path in submissions]
     if jobs == 1 or len(work) <= 1:
         return [_grade_one(item) for item in work]
     import multiprocessing
@@ -275,6 +316,7 @@ def add_arguments(parser):
     parser.add_argument("--jobs", type=int, default=1,
                         help="submissions graded at once (default: 1)")
     parser.add_argument("--kernel", default="python3", help="Jupyter kernel (default: python3)")
+    add_sandbox_arguments(parser)
 
 
 def _summary(grades):
@@ -291,14 +333,26 @@ def _summary(grades):
 
 
 def run(args):
-    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded."""
-    import json
-
+    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded,
+    or 2 if the command itself cannot run as asked."""
     if args.jobs < 1:
         print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
         return 2
+    try:
+        limits, (kind, why) = limits_from(args), choose_sandbox(args.sandbox)
+    except (ValueError, SandboxError) as error:  # bad limits, or no bwrap for "bubblewrap"
+        print(f"ivrkit grade: {error}", file=sys.stderr)
+        return 2
+    print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
     grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel)
+                   kernel_name=args.kernel, sandbox=kind, limits=limits)
+    return write_results(grades, args)
+
+
+def write_results(grades, args):
+    """Write what a run produced: the gradebook and feedback (``--out``), JSON or a summary."""
+    import json
+
     if args.out:
         write_gradebook(grades, args.out)
         written = write_feedback(grades, Path(args.out).parent / "feedback")
@@ -308,4 +362,9 @@ def run(args):
         print(json.dumps([grade.to_dict() for grade in grades], indent=1))
     else:
         print(_summary(grades))
+    open_ = sum(grade.sandbox == "none" for grade in grades)
+    if open_:
+        print(f"ivrkit grade: WARNING: {open_} of {len(grades)} submissions were graded without "
+              f"a sandbox (the gradebook's sandbox column says which): their code could read "
+              f"what this user can, the solutions included", file=sys.stderr)
     return 0 if all(grade.graded for grade in grades) else 1

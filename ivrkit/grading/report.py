@@ -18,7 +18,9 @@ from ivrkit.coursework import TestResult  # noqa: F401 (the examples below use i
 @dataclass(frozen=True)
 class NotebookGrade:
     """One submission's grade: its tests' results, plus ``notes`` for the student about what
-    happened while grading and ``flags`` for the instructor to review."""
+    happened while grading and ``flags`` for the instructor to review. ``sandbox`` says where
+    its kernel ran: ``"bubblewrap"``, or ``"none"`` (as the grader's user, with all that user
+    can reach; see :mod:`ivrkit.grading.sandbox`)."""
 
     submission: str
     notebook: str
@@ -26,6 +28,7 @@ class NotebookGrade:
     notes: tuple = ()
     flags: tuple = ()
     graded: bool = True
+    sandbox: str = "none"
 
     @property
     def score(self):
@@ -41,7 +44,8 @@ class NotebookGrade:
         """Return the grade as the JSON object ``--json`` prints."""
         return {"submission": self.submission, "notebook": self.notebook, "score": self.score,
                 "max_score": self.max_score, "tests": [test.to_dict() for test in self.tests],
-                "notes": list(self.notes), "flags": list(self.flags)}
+                "notes": list(self.notes), "flags": list(self.flags), "graded": self.graded,
+                "sandbox": self.sandbox}
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -78,22 +82,23 @@ def gradebook_columns(grades):
 
 
 def gradebook_text(grades):
-    """Return the CSV gradebook: a row a submission, a column a test, then the totals.
+    """Return the CSV gradebook: a row a submission, a column a test, then the totals and the
+    sandbox its kernel ran in (``none``: unsandboxed).
 
     >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),))
     >>> print(gradebook_text([grade]).strip())
-    submission,notebook,01_x:test_a,score,max_score
-    s1.ipynb,01_x,1,1,2
+    submission,notebook,01_x:test_a,score,max_score,sandbox
+    s1.ipynb,01_x,1,1,2,none
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["submission", "notebook", *columns, "score", "max_score"])
+    writer.writerow(["submission", "notebook", *columns, "score", "max_score", "sandbox"])
     for grade in grades:
         points = {f"{grade.notebook}:{test.name}": f"{test.points:g}" for test in grade.tests}
         writer.writerow([grade.submission, grade.notebook,
                          *(points.get(column, "") for column in columns),
-                         f"{grade.score:g}", f"{grade.max_score:g}"])
+                         f"{grade.score:g}", f"{grade.max_score:g}", grade.sandbox])
     return out.getvalue()
 
 
