@@ -6,7 +6,7 @@ submission to its solution notebook by file name (``s1234_03_angle_estimation.ip
 ``03_angle_estimation``), runs it in a fresh kernel in a temporary copy of its folder, in a
 sandbox where there is one, and reports points per test and per notebook. ``--out`` writes
 a CSV gradebook atomically and a Markdown feedback file per submission into ``feedback/``
-beside it.
+beside it; ``--merge json/*.json --out ...`` writes them from the JSON of many such runs.
 In a notebook, students call :func:`ivrkit.coursework.check_my_work` to run the visible tests.
 
 How a submission is kept from earning points it did not earn
@@ -55,6 +55,7 @@ Modules, in the order a grade is made:
 - :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
 - :mod:`ivrkit.grading.sandbox` — the kernel's walls and limits (bubblewrap, control groups);
 - :mod:`ivrkit.grading.report` — the gradebook and the feedback files;
+- :mod:`ivrkit.grading.merge` — one class's grades from the JSON of many grading jobs;
 - :mod:`ivrkit.grading.kernel` — the guard, sent as text into the grading kernel (standard
   library only).
 """

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
+from ivrkit.grading import merge
 from ivrkit.grading.report import NotebookGrade, write_feedback, write_gradebook
 from ivrkit.grading.sandbox import (Limits, Sandbox, SandboxError, choose_sandbox, describe,
                                     hidden_paths, limit_message, limits_from)
@@ -305,7 +306,7 @@ def _positive(text):
 
 def add_arguments(parser):
     """Add the ``grade`` command's arguments to an argparse parser."""
-    parser.add_argument("submissions", nargs="+", metavar="SUBMISSION.ipynb",
+    parser.add_argument("submissions", nargs="*", metavar="SUBMISSION.ipynb",
                         help="the students' notebooks")
     parser.add_argument("--solutions", default="solutions",
                         help="folder of solution notebooks (default: solutions)")
@@ -317,6 +318,7 @@ def add_arguments(parser):
                         help="submissions graded at once (default: 1)")
     parser.add_argument("--kernel", default="python3", help="Jupyter kernel (default: python3)")
     add_sandbox_arguments(parser)
+    merge.add_arguments(parser)
 
 
 def _summary(grades):
@@ -335,6 +337,12 @@ def _summary(grades):
 def run(args):
     """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded,
     or 2 if the command itself cannot run as asked."""
+    if args.merge:
+        return run_merge(args)
+    if not args.submissions:
+        print("ivrkit grade: give the submissions to grade, or --merge JSON files",
+              file=sys.stderr)
+        return 2
     if args.jobs < 1:
         print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
         return 2
@@ -349,8 +357,26 @@ def run(args):
     return write_results(grades, args)
 
 
+def run_merge(args):
+    """``ivrkit grade --merge JSON ...``: the grades of many jobs, written as one run's."""
+    if args.submissions:
+        print("ivrkit grade: give either submissions to grade or --merge JSON files, not both",
+              file=sys.stderr)
+        return 2
+    try:
+        grades = merge.read_grades(args.merge)
+    except ValueError as error:
+        print(f"ivrkit grade --merge: {error}", file=sys.stderr)
+        return 2
+    return write_results(grades, args)
+
+
 def write_results(grades, args):
-    """Write what a run produced: the gradebook and feedback (``--out``), JSON or a summary."""
+    """Write what a run produced: the gradebook and feedback (``--out``), JSON or a summary.
+
+    Grading and ``--merge`` both end here, so anything made from a class's grades (a report
+    across submissions, say) belongs here too.
+    """
     import json
 
     if args.out:

@@ -1,0 +1,142 @@
+"""Grading, the gather step: one class's grades from the JSON of many ``ivrkit grade`` jobs.
+
+``ivrkit grade`` is one process per machine. A class is spread over machines (or cores) by an
+existing runner — GNU parallel, a Slurm job array — each job printing its grades with
+``--json``; :func:`read_grades` reads those files back into :class:`NotebookGrade` objects, and
+``ivrkit grade --merge json/*.json --out grades/gradebook.csv`` writes the same gradebook and
+feedback files that one ``ivrkit grade ... --out`` run over all the submissions would write.
+
+Every file is checked before anything is written: a file that is empty (its job failed), not
+JSON, or not a list of grades is refused, naming it; so is a submission graded twice, and two
+grades of one notebook against different tests (machines with different ``solutions/``).
+"""
+
+import json
+import math
+import os
+from pathlib import Path
+
+from ivrkit.coursework import TestResult
+from ivrkit.grading.report import NotebookGrade
+
+_GRADE = {"submission": str, "notebook": str, "score": (int, float), "max_score": (int, float),
+          "tests": list, "notes": list, "flags": list, "graded": bool, "sandbox": str}
+_TEST = {"name": str, "points": (int, float), "max_points": (int, float), "passed": bool,
+         "message": str}
+
+
+def _check_fields(data, fields, where):
+    if not isinstance(data, dict):
+        raise ValueError(f"{where} must be a JSON object, got {type(data).__name__}")
+    for name, kind in fields.items():
+        if name not in data:
+            raise ValueError(f"{where} has no {name!r} (was it written by `ivrkit grade "
+                             f"--json` of this version?)")
+        value = data[name]
+        if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+            expected = kind.__name__ if isinstance(kind, type) else "a number"
+            raise ValueError(f"{where}: {name!r} must be {expected}, got {value!r}")
+
+
+def grade_from_dict(data, where="grade"):
+    """Return the :class:`NotebookGrade` that ``NotebookGrade.to_dict`` made ``data`` from.
+
+    Raises
+    ------
+    ValueError
+        If a field is missing or of the wrong type, or the score does not add up; the message
+        starts with ``where``.
+
+    >>> grade = NotebookGrade("s1.ipynb", "01_x", (TestResult("t", 1.0, 2.0, False, "no"),))
+    >>> grade_from_dict(grade.to_dict()) == grade
+    True
+    >>> grade_from_dict({"submission": "s1.ipynb"}, "json/1.json[0]")
+    Traceback (most recent call last):
+    ...
+    ValueError: json/1.json[0] has no 'notebook' (was it written by `ivrkit grade --json` of this version?)
+    """
+    _check_fields(data, _GRADE, where)
+    tests = []
+    for index, test in enumerate(data["tests"]):
+        _check_fields(test, _TEST, f"{where} test {index}")
+        tests.append(TestResult(test["name"], float(test["points"]), float(test["max_points"]),
+                                test["passed"], test["message"]))
+    grade = NotebookGrade(data["submission"], data["notebook"], tuple(tests),
+                          tuple(map(str, data["notes"])), tuple(map(str, data["flags"])),
+                          data["graded"], data["sandbox"])
+    for name, total in (("score", grade.score), ("max_score", grade.max_score)):
+        if not math.isclose(data[name], total, abs_tol=1e-9):
+            raise ValueError(f"{where}: {name} {data[name]!r} is not the sum of its tests' "
+                             f"points ({total:g})")
+    return grade
+
+
+def _read(path):
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path} cannot be read ({error})") from None
+    if not text.strip():
+        raise ValueError(f"{path} is empty (did its grading job fail? see its log)")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is not JSON ({error.msg} at line {error.lineno})") from None
+    if not isinstance(data, list):
+        raise ValueError(f"{path} must hold a list of grades, as `ivrkit grade --json` prints, "
+                         f"got a {type(data).__name__}")
+    return [grade_from_dict(item, f"{path}[{index}]") for index, item in enumerate(data)]
+
+
+def read_grades(paths):
+    """Read the grades of many ``ivrkit grade --json`` outputs, ordered by submission path.
+
+    Parameters
+    ----------
+    paths : sequence of str or pathlib.Path
+        The JSON files, one per grading job.
+
+    Returns
+    -------
+    list of NotebookGrade
+        Sorted by submission path, as ``submitted/*/*.ipynb`` lists them.
+
+    Raises
+    ------
+    ValueError
+        Naming the file: if one is empty, not JSON or not a list of grades, if a submission
+        is in two files (or twice in one), or if two files graded a notebook against
+        different tests.
+
+    >>> read_grades([])
+    Traceback (most recent call last):
+    ...
+    ValueError: --merge needs at least one JSON file of grades
+    """
+    if not paths:
+        raise ValueError("--merge needs at least one JSON file of grades")
+    seen, tests_of, grades = {}, {}, []
+    for path in paths:
+        for index, grade in enumerate(_read(path)):
+            where = f"{path}[{index}]"
+            key = os.path.normpath(grade.submission)
+            if key in seen:
+                raise ValueError(f"submission {grade.submission!r} is graded twice: in "
+                                 f"{seen[key]} and in {where}")
+            seen[key] = where
+            if grade.graded and grade.tests:
+                tests = tuple((test.name, test.max_points) for test in grade.tests)
+                first = tests_of.setdefault(grade.notebook, (tests, where))
+                if first[0] != tests:
+                    raise ValueError(f"{first[1]} and {where} graded {grade.notebook} against "
+                                     f"different tests ({list(first[0])} vs {list(tests)}); "
+                                     f"did every machine have the same solutions/?")
+            grades.append(grade)
+    return sorted(grades, key=lambda grade: grade.submission)
+
+
+def add_arguments(parser):
+    """Add ``--merge JSON ...`` to the ``grade`` command's argparse parser."""
+    parser.add_argument("--merge", nargs="+", metavar="JSON",
+                        help="instead of grading, read the grades that `ivrkit grade --json` "
+                             "jobs printed into these files, and write them as one run would")
