@@ -11,9 +11,13 @@ from pathlib import Path
 
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
+from ivrkit.grading import merge
 from ivrkit.grading.manual import apply_marks, manual_answers, read_marks
 from ivrkit.grading.report import (NotebookGrade, _atomic_write, write_feedback, write_gradebook,
                                    write_students)
+from ivrkit.grading.sandbox import (Limits, Sandbox, SandboxError, choose_sandbox, describe,
+                                    hidden_paths, limit_message, limits_from)
+from ivrkit.grading.sandbox import add_arguments as add_sandbox_arguments
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
 _COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
@@ -105,8 +109,11 @@ def flags(sources):
     return tuple(found)
 
 
-def score(plan, outcomes, *, timeout=None):
+def score(plan, outcomes, *, timeout=None, limits=None):
     """Return ``(tests, notes)``: a :class:`TestResult` per test of the plan, and notes.
+
+    ``limits`` (:class:`ivrkit.grading.sandbox.Limits`) are the sandbox's, for the messages
+    of steps that hit one.
 
     >>> from ivrkit.grading.plan import Plan
     >>> score(Plan((), ()), [])
@@ -126,8 +133,9 @@ def score(plan, outcomes, *, timeout=None):
                 notes.append(f"the grader could not start: {outcome.ename} {outcome.evalue} "
                              f"({outcome.status})")
         elif step.kind == "student" and (outcome.status != "ok" or outcome.ename):
-            problem = explain(outcome.ename, outcome.evalue, status=outcome.status,
-                              timeout=timeout).replace("a test ", "it ")
+            problem = (limit_message(outcome.ename, outcome.evalue, limits) or explain(
+                outcome.ename, outcome.evalue, status=outcome.status, timeout=timeout)).replace(
+                "a test ", "it ")
             notes.append(f"your code in {step.label} did not run cleanly: {problem}")
         if step.kind in ("restore", "test"):
             by_test.setdefault(step.test, []).append((step, outcome))
@@ -145,8 +153,10 @@ def score(plan, outcomes, *, timeout=None):
                 status = outcome.status
                 if status == "ok" and not outcome.ename:
                     status = "incomplete"
-                message = explain(outcome.ename, outcome.evalue, status=status,
-                                  part=step.part or "visible", timeout=timeout)
+                message = limit_message(outcome.ename, outcome.evalue, limits,
+                                        step.part or "visible") or explain(
+                    outcome.ename, outcome.evalue, status=status, part=step.part or "visible",
+                    timeout=timeout)
             break
         passed = message == "passed"
         tests.append(TestResult(name, points if passed else 0.0, points, passed, message))
@@ -158,12 +168,13 @@ def is_option(solution):
     return bool(solution.metadata.get("ivrkit", {}).get("option", False))
 
 
-def _ungraded(submission, notebook, message, tests=()):
-    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False)
+def _ungraded(submission, notebook, message, tests=(), sandbox="none"):
+    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False,
+                         sandbox=sandbox)
 
 
 def grade_submission(submission, solutions="solutions", *, timeout=300.0,
-                     kernel_name="python3"):
+                     kernel_name="python3", sandbox="auto", limits=None):
     """Grade one submission: run it in a fresh kernel with its solution notebook's tests.
 
     Parameters
@@ -176,24 +187,35 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
         How long one cell or test may run.
     kernel_name : str
         The Jupyter kernel to grade in.
+    sandbox : {"auto", "bubblewrap", "none"}
+        Where the kernel runs (:mod:`ivrkit.grading.sandbox`); ``"auto"``: in bubblewrap
+        where it works here, else unsandboxed. ``NotebookGrade.sandbox`` says which.
+    limits : ivrkit.grading.sandbox.Limits, optional
+        The sandbox's memory, process and file limits; :class:`Limits` () by default.
 
     Returns
     -------
     NotebookGrade
         ``graded`` is False when no solution matches or the grader itself failed.
 
+    Raises
+    ------
+    ivrkit.grading.sandbox.SandboxError
+        If ``sandbox="bubblewrap"`` and bubblewrap cannot run here.
+
     >>> grade_submission("mine.ipynb", "no/such/folder").notes
     ("solutions must be a folder of solution notebooks, got 'no/such/folder'",)
     """
     submission, solutions = Path(submission), Path(solutions)
+    kind, _ = choose_sandbox(sandbox)
     if not solutions.is_dir():
         return _ungraded(submission, "", f"solutions must be a folder of solution notebooks, "
-                                         f"got '{solutions}'")
+                                         f"got '{solutions}'", sandbox=kind)
     try:
         solution_path = match_solution(submission, sorted(solutions.glob("*.ipynb")))
         solution = coursework.read_notebook(solution_path)
     except ValueError as error:
-        return _ungraded(submission, "", str(error))
+        return _ungraded(submission, "", str(error), sandbox=kind)
     name = solution_path.stem
     try:
         notebook = coursework.read_notebook(submission)
@@ -203,11 +225,18 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
                             message)
                  for cell in solution.cells if coursework.cell_role(cell) == "test"]
         return NotebookGrade(str(submission), name, tuple(tests), (message,),
-                             answers=manual_answers(solution), option=is_option(solution))
-    return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name)
+                             answers=manual_answers(solution), option=is_option(solution),
+                             sandbox=kind)
+    # Hidden from the kernel: the solutions, the submission's own folder (it gets a copy), and
+    # the grader's home, working folder and repository (hidden_paths adds those).
+    walls = Sandbox(kind, limits or Limits(),
+                    hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
+    return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
+                           walls)
 
 
-def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name):
+def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
+                    walls):
     from ivrkit.grading.execute import execute  # nbclient and IPython load only when grading
     from ivrkit.grading.plan import assemble
 
@@ -218,30 +247,42 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
         folder.mkdir()
         _copy_folder(submission.resolve().parent, folder)
         try:
-            outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name)
+            outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name,
+                               sandbox=walls)
         except Exception as error:  # the kernel could not start: no fault of the student's
             return _ungraded(submission, solution_path.stem,
-                             f"grading failed to run ({type(error).__name__}: {error})")
-    tests, notes = score(plan, outcomes, timeout=timeout)
+                             f"grading failed to run ({type(error).__name__}: {error})",
+                             sandbox=walls.kind)
+    tests, notes = score(plan, outcomes, timeout=timeout,
+                         limits=walls.limits if walls.kind != "none" else None)
     return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources),
-                         answers=manual_answers(solution), option=is_option(solution))
+                         answers=manual_answers(solution), option=is_option(solution),
+                         sandbox=walls.kind)
 
 
 def _grade_one(arguments):
-    submission, solutions, timeout, kernel_name = arguments
+    submission, solutions, timeout, kernel_name, sandbox, limits = arguments
     try:
-        return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name)
+        return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name,
+                                sandbox=sandbox, limits=limits)
     except Exception as error:  # one submission's grader failure must not stop the batch
-        return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})")
+        return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})",
+                         sandbox=sandbox)
 
 
-def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3"):
+def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3",
+          sandbox="auto", limits=None):
     """Grade submissions, ``jobs`` at a time; return their :class:`NotebookGrade` in order.
+
+    ``sandbox`` and ``limits`` are :func:`grade_submission`'s; ``"auto"`` is settled once for
+    the batch.
 
     Raises
     ------
     ValueError
-        If ``jobs`` is not a positive integer.
+        If ``jobs`` is not a positive integer, or ``sandbox`` not a mode.
+    ivrkit.grading.sandbox.SandboxError
+        If ``sandbox="bubblewrap"`` and bubblewrap cannot run here.
 
     >>> grade([], jobs=0)
     Traceback (most recent call last):
@@ -250,7 +291,9 @@ def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_n
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
-    work = [(str(path), str(solutions), timeout, kernel_name) for path in submissions]
+    kind, _ = choose_sandbox(sandbox)
+    work = [(str(path), str(solutions), timeout, kernel_name, kind, limits or Limits())
+            for path in submissions]
     if jobs == 1 or len(work) <= 1:
         return [_grade_one(item) for item in work]
     import multiprocessing
@@ -273,7 +316,7 @@ def _positive(text):
 
 def add_arguments(parser):
     """Add the ``grade`` command's arguments to an argparse parser."""
-    parser.add_argument("submissions", nargs="+", metavar="SUBMISSION.ipynb",
+    parser.add_argument("submissions", nargs="*", metavar="SUBMISSION.ipynb",
                         help="the students' notebooks")
     parser.add_argument("--solutions", default="solutions",
                         help="folder of solution notebooks (default: solutions)")
@@ -290,6 +333,8 @@ def add_arguments(parser):
     parser.add_argument("--manual", metavar="MARKS.csv",
                         help="merge the written answers' marks (columns student, notebook, "
                              "grade_id, points, comment)")
+    add_sandbox_arguments(parser)
+    merge.add_arguments(parser)
 
 
 def write_similarity(grades, solutions, folder, *, threshold=0.7):
@@ -301,6 +346,11 @@ def write_similarity(grades, solutions, folder, *, threshold=0.7):
 
     pairs = [(grade.submission, Path(solutions) / f"{grade.notebook}.ipynb") for grade in grades
              if grade.graded and grade.notebook]
+    pairs = [(submission, solution) for submission, solution in pairs
+             if solution.is_file() and Path(submission).is_file()]
+    if not pairs:
+        return (f"no similarity report: neither the submissions nor their solution notebooks "
+                f"in {solutions} were found (pass --solutions)")
     try:
         matches = similarity_report(pairs, threshold=threshold)
     except ImportError as error:
@@ -324,9 +374,14 @@ def _summary(grades):
 
 
 def run(args):
-    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded."""
-    import json
-
+    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded,
+    or 2 if the command itself cannot run as asked."""
+    if args.merge:
+        return run_merge(args)
+    if not args.submissions:
+        print("ivrkit grade: give the submissions to grade, or --merge JSON files",
+              file=sys.stderr)
+        return 2
     if args.jobs < 1:
         print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
         return 2
@@ -336,8 +391,45 @@ def run(args):
         except (OSError, ValueError) as error:
             print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
             return 2
+    try:
+        limits, (kind, why) = limits_from(args), choose_sandbox(args.sandbox)
+    except (ValueError, SandboxError) as error:  # bad limits, or no bwrap for "bubblewrap"
+        print(f"ivrkit grade: {error}", file=sys.stderr)
+        return 2
+    print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
     grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel)
+                   kernel_name=args.kernel, sandbox=kind, limits=limits)
+    return write_results(grades, args)
+
+
+def run_merge(args):
+    """``ivrkit grade --merge JSON ...``: the grades of many jobs, written as one run's."""
+    if args.submissions:
+        print("ivrkit grade: give either submissions to grade or --merge JSON files, not both",
+              file=sys.stderr)
+        return 2
+    if args.manual:
+        try:
+            read_marks(args.manual)
+        except (OSError, ValueError) as error:
+            print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
+            return 2
+    try:
+        grades = merge.read_grades(args.merge)
+    except ValueError as error:
+        print(f"ivrkit grade --merge: {error}", file=sys.stderr)
+        return 2
+    return write_results(grades, args)
+
+
+def write_results(grades, args):
+    """Write what a run produced: the marks merged, the gradebook, course totals, feedback and
+    similarity report (``--out``), JSON or a summary.
+
+    Grading and ``--merge`` both end here.
+    """
+    import json
+
     if args.manual:
         try:
             grades = apply_marks(grades, args.manual)
@@ -360,4 +452,9 @@ def run(args):
         print(json.dumps([grade.to_dict() for grade in grades], indent=1))
     else:
         print(_summary(grades))
+    open_ = sum(grade.sandbox == "none" for grade in grades)
+    if open_:
+        print(f"ivrkit grade: WARNING: {open_} of {len(grades)} submissions were graded without "
+              f"a sandbox (the gradebook's sandbox column says which): their code could read "
+              f"what this user can, the solutions included", file=sys.stderr)
     return 0 if all(grade.graded for grade in grades) else 1

@@ -26,6 +26,8 @@ class NotebookGrade:
     marked so far (:mod:`ivrkit.grading.manual`), ``total`` both. ``option`` is True for a
     notebook that is one of the options (its solution's metadata says ``"ivrkit": {"option":
     true}``): a student's course total counts the best of their options (:func:`students_text`).
+    ``sandbox`` says where its kernel ran: ``"bubblewrap"``, or ``"none"`` (as the grader's
+    user, with all that user can reach; see :mod:`ivrkit.grading.sandbox`).
     """
 
     submission: str
@@ -36,6 +38,7 @@ class NotebookGrade:
     graded: bool = True
     answers: tuple = ()
     option: bool = False
+    sandbox: str = "none"
 
     @property
     def student(self):
@@ -78,25 +81,14 @@ class NotebookGrade:
         return self.max_score + self.manual_max
 
     def to_dict(self):
-        """Return the grade as the JSON object ``--json`` prints (:meth:`from_dict` reads it)."""
+        """Return the grade as the JSON object ``--json`` prints (:func:`ivrkit.grading.merge.grade_from_dict` reads it)."""
         return {"submission": self.submission, "notebook": self.notebook,
                 "student": self.student, "graded": self.graded, "score": self.score,
                 "max_score": self.max_score, "tests": [test.to_dict() for test in self.tests],
                 "answers": [answer.to_dict() for answer in self.answers],
                 "manual_score": self.manual_score, "manual_max": self.manual_max,
                 "total": self.total, "total_max": self.total_max, "option": self.option,
-                "notes": list(self.notes), "flags": list(self.flags)}
-
-    @classmethod
-    def from_dict(cls, data):
-        """The grade that :meth:`to_dict` printed (for merging per-job JSON)."""
-        tests = tuple(TestResult(str(t["name"]), float(t["points"]), float(t["max_points"]),
-                                 bool(t["passed"]), str(t["message"])) for t in data["tests"])
-        return cls(str(data["submission"]), str(data["notebook"]), tests,
-                   tuple(data.get("notes", ())), tuple(data.get("flags", ())),
-                   bool(data.get("graded", True)),
-                   tuple(ManualMark.from_dict(a) for a in data.get("answers", ())),
-                   bool(data.get("option", False)))
+                "notes": list(self.notes), "flags": list(self.flags), "sandbox": self.sandbox}
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -146,13 +138,13 @@ def gradebook_text(grades):
     >>> grade = NotebookGrade("s1_01_x.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),),
     ...                       answers=(ManualMark("answer_b", 2.0),))
     >>> print(gradebook_text([grade]).strip())
-    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max
-    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4
+    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox
+    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4,none
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["submission", "student", "notebook", *columns, *TOTALS])
+    writer.writerow(["submission", "student", "notebook", *columns, *TOTALS, "sandbox"])
     for grade in grades:
         points = {f"{grade.notebook}:{test.name}": f"{test.points:g}" for test in grade.tests}
         points |= {f"{grade.notebook}:{answer.name}":
@@ -160,7 +152,8 @@ def gradebook_text(grades):
                    for answer in grade.answers}
         totals = [f"{getattr(grade, name):g}" for name in TOTALS]
         writer.writerow([grade.submission, grade.student, grade.notebook,
-                         *(points.get(column, "") for column in columns), *totals])
+                         *(points.get(column, "") for column in columns), *totals,
+                         grade.sandbox])
     return out.getvalue()
 
 
