@@ -20,6 +20,7 @@ COMMANDS = {
     "templates": ("ivrkit.templates", "render the template images for target detection"),
     "bench": ("ivrkit.bench", "measure accuracy and speed on this machine"),
     "refresh": ("ivrkit.refresh", "store the outputs nbval checks in solution notebooks"),
+    "doctor": ("ivrkit.doctor", "check this installation: what a stuck student runs first"),
 }
 
 
