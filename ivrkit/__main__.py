@@ -6,7 +6,8 @@ Commands (each lives in its own module, imported only when it runs):
 - ``grade SUBMISSION.ipynb ...``: grade submissions against the solutions' tests;
 - ``templates``: render the template images for target detection into ``templates/``;
 - ``bench``: measure accuracy and speed on this machine;
-- ``refresh NOTEBOOK ...``: store the reference outputs that nbval checks.
+- ``refresh NOTEBOOK ...``: store the reference outputs that nbval checks;
+- ``doctor``: check this installation (what a teaching assistant asks a stuck student to run).
 """
 
 import argparse
@@ -20,6 +21,7 @@ COMMANDS = {
     "templates": ("ivrkit.templates", "render the template images for target detection"),
     "bench": ("ivrkit.bench.cli", "measure accuracy and speed on this machine"),
     "refresh": ("ivrkit.coursework.refresh", "store the outputs nbval checks in solution notebooks"),
+    "doctor": ("ivrkit.doctor", "check this installation: what a stuck student runs first"),
 }
 
 
