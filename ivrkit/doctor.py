@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass
 from typing import Literal
 
-from ivrkit._checks import check_choice
+from ivrkit.checks import check_choice
 
 #: The two distributions that install the ``pybullet`` module; exactly one may be installed.
 PYBULLET_DISTRIBUTIONS = ("pybullet", "pybullet-arm64")
