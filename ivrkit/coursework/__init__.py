@@ -6,9 +6,15 @@
 - :mod:`ivrkit.coursework.refresh` — the outputs nbval checks (``python -m ivrkit refresh``);
 - :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`;
 - :mod:`ivrkit.coursework.stages` — the student's earlier stages reused by later notebooks
-  (:func:`student_stage`).
+  (:func:`student_stage`);
+- :mod:`ivrkit.coursework.references` — the kit's stand-ins with the students' signatures, for
+  :func:`student_stage` where the kit's own function differs;
+- :mod:`ivrkit.coursework.scenes` — hard scenes (the arm in front of the target, the box
+  touching it) for the notebooks' tests.
 
-This package lists their public names.
+This package lists the public names of the first five; ``references`` and ``scenes`` need the
+vision and the simulator, so they are imported where used
+(``from ivrkit.coursework import scenes``), and the instructor's side stays light.
 
 >>> from ivrkit import coursework
 >>> coursework.student_source("x = 1\\n### BEGIN SOLUTION\\nx = 2\\n### END SOLUTION")

@@ -3,7 +3,8 @@
 - :mod:`ivrkit.plots.series` — rqt_plot-style time series, camera views, animations as GIFs;
 - :mod:`ivrkit.plots.vision` — detections, colour labels, silhouette fits, template matches,
   error plots and tables;
-- :mod:`ivrkit.plots.control` — tracking, clearance, the FK table, the arm animation.
+- :mod:`ivrkit.plots.control` — tracking, clearance, the FK table, the arm animation;
+- :mod:`ivrkit.plots.target` — template responses for the target notebook.
 
 matplotlib is imported when this package is, never by ``import ivrkit``.
 
@@ -29,6 +30,7 @@ from ivrkit.plots.series import (
                                   show_cameras,
                                   topic,
 )
+from ivrkit.plots.target import show_responses
 from ivrkit.plots.vision import (
                                   PART_COLOURS,
                                   error_table_html,
@@ -46,6 +48,6 @@ __all__ = [
     "CAMERA_TITLES", "PART_COLOURS", "animate_run", "as_gif", "error_table_html", "fk_table_html",
     "plot_clearance", "plot_error_against", "plot_errors", "plot_joint_estimates", "plot_joints",
     "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot", "shade_unreachable",
-    "show_cameras", "show_detections", "show_labels", "show_silhouette_fit",
+    "show_cameras", "show_responses", "show_detections", "show_labels", "show_silhouette_fit",
     "show_template_match", "show_templates", "topic",
 ]
