@@ -69,10 +69,14 @@ def _resolve(dotted):
 
 
 def _answer_codes(dotted):
-    """``[(code, label)]``: the code objects of a kit answer (its methods, if it is a class) and
-    of the private helpers of its own module that it calls (``_joint_angles`` behind
+    """``[(code, label, direct)]``: the code objects of a kit answer (its methods, if it is a
+    class) and of the private helpers of its own module that it calls (``_joint_angles`` behind
     ``joint_angles``), recursively, with the functions nested in them; validators
-    (``_check...``) are left out, since every function of the kit shares them."""
+    (``_check...``) are left out, since every function of the kit shares them.
+
+    ``direct`` is True for the helpers: they count only when the student's own code calls them
+    (an alias of ``_joint_angles``), not when another exercise's answer, an allowed stand-in,
+    shares them on its way."""
     value = _resolve(dotted)
     if isinstance(value, type):
         todo = [v for v in vars(value).values() if type(v) is _FunctionType]
@@ -80,7 +84,7 @@ def _answer_codes(dotted):
         todo = [getattr(value, "__func__", None) or getattr(value, "_implementation", None)
                 or getattr(value, "__wrapped__", None) or value]
     label = f"{dotted.replace(':', '.')}()"
-    found, seen = [], set()
+    found, seen, first = [], set(), {id(getattr(f, "__code__", None)) for f in todo}
     while todo:
         function = todo.pop()
         if type(function) is not _FunctionType or id(function.__code__) in seen:
@@ -91,7 +95,7 @@ def _answer_codes(dotted):
             if id(code) in seen:
                 continue
             seen.add(id(code))
-            found.append((code, label))
+            found.append((code, label, id(code) not in first))
             codes += [c for c in code.co_consts if isinstance(c, _CodeType)]
             for name in code.co_names:
                 helper = function.__globals__.get(name)
@@ -119,8 +123,8 @@ class StudentCalls:
         self._answer_codes, self._active, self._delegated = {}, {}, {}
         for exercise, names in {e: n for e, n in (kit_answers or {}).values()}.items():
             for dotted in names:
-                for code, label in _answer_codes(dotted):
-                    self._answer_codes.setdefault(id(code), {})[exercise] = label
+                for code, label, direct in _answer_codes(dotted):
+                    self._answer_codes.setdefault(id(code), {})[exercise] = (label, direct)
         self._watch_function = self._watch
         self._student_codes, self._truth_codes, self._truth_builtins = {}, {}, {}
         self._trusted_types = set()
@@ -219,8 +223,11 @@ class StudentCalls:
             if self._active:
                 answers = self._answer_codes.get(id(frame.f_code))
                 if answers:
-                    for exercise, label in answers.items():
-                        if self._active.get(exercise) and exercise not in self._delegated:
+                    caller = frame.f_back
+                    mine = caller is not None and id(caller.f_code) in self._student_codes
+                    for exercise, (label, direct) in answers.items():
+                        if (self._active.get(exercise) and exercise not in self._delegated
+                                and (mine or not direct)):
                             self._delegated[exercise] = label
             caller = frame.f_back
             if id(frame.f_code) in self._truth_codes and caller is not None and (
