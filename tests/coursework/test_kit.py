@@ -14,16 +14,43 @@ ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = ROOT / "solutions"
 
 
-def secret_lines():
+def secret_lines(kinds=(coursework.SOLUTION, coursework.HIDDEN)):
     """Every line of every solution region and hidden test of the solution notebooks."""
     lines = set()
     for path in sorted(SOLUTIONS.glob("*.ipynb")):
         nb = nbformat.read(path, as_version=4)
         for index, cell in enumerate(nb.cells):
             for kind, _, region in split_regions(cell.source, f"{path.name}, cell {index}"):
-                if kind in (coursework.SOLUTION, coursework.HIDDEN):
+                if kind in kinds:
                     lines |= {line.strip() for line in region if len(line.strip()) >= 12}
     return lines
+
+
+def answer_modules():
+    """The kit's modules that implement an exercise's method (its cells' kit_answers)."""
+    import importlib
+    import inspect
+
+    from ivrkit.grading.plan import kit_answers
+
+    files = set()
+    for path in sorted(SOLUTIONS.glob("*.ipynb")):
+        for cell in nbformat.read(path, as_version=4).cells:
+            for dotted in kit_answers(cell):
+                parts = dotted.replace(":", ".").split(".")
+                for cut in range(len(parts), 0, -1):
+                    try:
+                        value = importlib.import_module(".".join(parts[:cut]))
+                    except ImportError:
+                        continue
+                    for part in parts[cut:]:
+                        value = getattr(value, part, value)
+                    module = inspect.getmodule(value)
+                    if module is not None and module.__name__.startswith("ivrkit"):
+                        files.add(module.__name__.replace(".", "/") + ".py")
+                        files.add(module.__name__.replace(".", "/") + "/__init__.py")
+                    break
+    return files
 
 
 @pytest.fixture(scope="module")
@@ -53,11 +80,15 @@ def test_the_kit_holds_what_students_need(kit):
 
 
 def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
-    """The notebooks, README and requirements hold no secret line at all; the wheel, which is
-    the kit's own public code, holds none of the solutions' substantial lines either, so a
-    model answer in solutions/ is the instructor's, not a copy of the kit's reference (short
-    generic lines such as ``if axis == "x":`` may coincide)."""
+    """The notebooks, README and requirements hold no line of a solution or hidden test; the
+    wheel holds no hidden test line, and no substantial solution line outside the kit's own
+    answers. Those modules (named by the exercises' ``kit_answers``) are the kit's reference
+    stages, shipped by design so that later notebooks run without an earlier one finished:
+    calling them scores 0 and copying them is flagged by the similarity report. Short generic
+    lines (``t = np.asarray(t, dtype=float)``) may coincide."""
     secrets = secret_lines()
+    hidden = secret_lines((coursework.HIDDEN,))
+    allowed = answer_modules()
     assert secrets, "the solution notebooks have solution regions"
     texts = {}
     for path in kit.rglob("*"):
@@ -67,9 +98,14 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
                           for name in wheel.namelist()}
         elif path.is_file():
             texts[str(path.relative_to(kit))] = path.read_text(encoding="utf-8", errors="replace")
+    def forbidden(name, line):
+        if "!" not in name or line in hidden:
+            return True
+        return len(line.replace(" ", "")) >= 24 and name.split("!", 1)[1] not in allowed
+
     found = sorted({(name, line) for name, text in texts.items()
                     for line in {raw.strip() for raw in text.splitlines()} & secrets
-                    if "!" not in name or len(line.replace(" ", "")) >= 24})
+                    if forbidden(name, line)})
     assert found == [], f"{len(found)} solution or hidden-test lines in the kit: {found[:20]}"
 
 
