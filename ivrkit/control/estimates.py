@@ -126,16 +126,17 @@ def _new_tracks(config):
             for name in ("target", "box")}
 
 
-def _filter(t, observation, tracks, q, config, previous_end_effector):
-    """Gate one tick's :class:`ivrkit.vision.Observation`: ``(end_effector, target, box, seen)``.
+def _filter(t, observed, tracks, q, config, previous_end_effector):
+    """Gate one tick's estimates: ``(end_effector, target, box, seen)``.
 
-    ``q`` is the commanded joint vector ``(4,)``; ``seen`` says whether the end effector's
-    estimate is vision's.
+    ``observed`` is what the observe stage saw, ``(end_effector, target, box)``, each ``(3,)``
+    or None; ``q`` is the commanded joint vector ``(4,)``; ``seen`` says whether the end
+    effector's estimate is vision's.
     """
-    red = observation.end_effector
+    red, seen_target, seen_box = observed
     target_rival, box_rival = tracks["box"].predict(t), tracks["target"].predict(t)
-    target = tracks["target"].update(t, _array(observation.target), rival=target_rival)
-    box = tracks["box"].update(t, _array(observation.box), rival=box_rival)
+    target = tracks["target"].update(t, _array(seen_target), rival=target_rival)
+    box = tracks["box"].update(t, _array(seen_box), rival=box_rival)
     model = kinematics.forward_kinematics(q, check=False)
     seen = red is not None and (config.fallback == "hold"
                                 or np.linalg.norm(np.asarray(red) - model) <= config.gate)

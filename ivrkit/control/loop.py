@@ -1,31 +1,33 @@
 """Closed-loop control: make the end effector follow the orange sphere that the cameras see.
 
-At every vision tick the loop renders both cameras, locates the end effector (the red sphere) and
-the target (the orange sphere) in 3-D, and sets the joint velocity
+Every vision tick runs two stages, and either can be replaced
+(:mod:`ivrkit.control.stages`):
 
-.. math::
+1. **observe** — both cameras render and vision locates the end effector (the red sphere), the
+   target (the orange sphere) and the box in 3-D; by default :func:`ivrkit.vision.observe`;
+2. the loop's filter (:mod:`ivrkit.control.estimates`) checks each estimate against a prediction
+   (a short least-squares track for the target and the box, FK of the commanded angles for the
+   end effector), because the red sphere (radius 0.3) vanishes inside the orange one (radius
+   0.4) whenever the arm tracks well, and the sphere and the box can be confused while the arm
+   covers the sphere;
+3. **controller** — a :class:`ivrkit.control.Tick` (the commanded joints, the filtered
+   estimates, the goal, the target's recent estimates) in, the joint velocity out; by default
+   the kit's damped pseudo-inverse law (:func:`ivrkit.control.pinv_controller`),
 
-    \\dot q = J^*(q)\\,\\left(K_d\\,\\dot x_d + K_p\\,\\Delta x\\right)
-              \\;[\\,+\\,(I - J^* J)\\,\\dot q_0\\,], \\qquad
-    J^* = J^T (J J^T + k^2 I)^{-1},
+   .. math::
 
-where :math:`\\Delta x` is the target's position minus the end effector's, :math:`\\dot x_d` the
-target's velocity (the slope of its last few position estimates) and :math:`J` the Jacobian at
-the commanded joint angles :math:`q`. The damping :math:`k` keeps :math:`\\dot q` bounded near
-singular configurations (the arm stretched out, or straight up). Joints that sit at a limit and
-would be pushed past it are locked for the step (their Jacobian columns zeroed), so the other
-joints do the work. Between ticks :math:`q` is integrated at a higher command rate and sent to
-the joint motors. The optional null-space term :math:`\\dot q_0` comes from
-:mod:`ivrkit.control.nullspace`.
+       \\dot q = J^*(q)\\,\\left(K_d\\,\\dot x_d + K_p\\,(x_g - x_e)\\right)
+                 \\;[\\,+\\,(I - J^* J)\\,\\dot q_0\\,], \\qquad
+       J^* = J^T (J J^T + k^2 I)^{-1};
 
-What the loop knows comes from :mod:`ivrkit.control.estimates`: vision's estimates, each checked
-against a prediction (a short least-squares track for the target and the box, FK of the
-commanded angles for the end effector), because the red sphere (radius 0.3) vanishes inside the
-orange one (radius 0.4) whenever the arm tracks well, and the sphere and the box can be
-confused while the arm covers the sphere.
+4. between ticks the joint angles are integrated at ``command_rate`` and sent to the motors.
 
-The simulator's ground truth is recorded in the :class:`Run` for plots and grading; the
-controller itself never sees it.
+The goal :math:`x_g` is the target, or the target pushed out to ``keep_out`` metres from the
+box (:func:`ivrkit.control.keep_out`). The controller is called once a target has been seen
+(the arm holds still until then).
+
+The simulator's ground truth is recorded in the :class:`Run` for plots and grading; the stages
+never see it.
 
 >>> ControlConfig().rate, ControlConfig(nullspace=True).goal_keep_out
 (10.0, 1.7)
@@ -40,7 +42,7 @@ import numpy as np
 from ivrkit import kinematics, trajectories, vision, world
 from ivrkit.checks import check_choice, check_int, check_number, check_q
 from ivrkit.clearance import arm_clearance
-from ivrkit.control import estimates, nullspace, pinv
+from ivrkit.control import estimates, nullspace, stages
 from ivrkit.progress import progress_bar
 from ivrkit.workspace import workspace_distance
 
@@ -54,12 +56,18 @@ KEEP_OUT = 1.7
 #: Where the end effector is taken to be when vision does not find it (:mod:`ivrkit.control.estimates`).
 FALLBACKS = ("fk", "hold")
 
+# Who runs each stage when follow_target is given none (Run.stages).
+_KIT_STAGES = {"observe": "the kit's vision.observe", "controller": "the kit's pinv_controller"}
+
 
 @dataclass(frozen=True)
 class ControlConfig:
     """The settings of the closed loop, each checked when the config is made.
 
     Every field is also a keyword of :func:`follow_target`, which builds a config from them.
+    ``kp``, ``kd``, ``damping``, ``nullspace``, ``avoid_gain`` and ``avoid_softness`` are the
+    settings of the kit's controller (:func:`ivrkit.control.pinv_controller`); a controller of
+    your own (``follow_target(..., controller=...)``) has its own.
 
     Attributes
     ----------
@@ -74,7 +82,9 @@ class ControlConfig:
     command_rate : float, >= rate, Hz
         How often the integrated joint angles are sent to the motors between ticks.
     velocity_window : int, >= 2
-        Number of recent target estimates whose slope gives :math:`\\dot x_d`.
+        Number of recent accepted estimates each track keeps: the target's are the tick's
+        ``recent_target``, whose slope is the kit's :math:`\\dot x_d`, and both tracks'
+        predictions are lines through them.
     gate : float, > 0, m
         An estimate further than this from its prediction is set aside
         (:mod:`ivrkit.control.estimates`).
@@ -180,6 +190,10 @@ class Run:
     end_effector_seen : (n,) bool
         Whether ``end_effector_estimate`` came from vision (else from the ``fallback``).
     config : ControlConfig
+    stages : dict str -> str
+        Who ran each stage: ``{"observe": ..., "controller": ...}``, e.g. ``"your controller"``
+        or ``"the kit's pinv_controller"`` (:func:`ivrkit.control.describe_stage`), for
+        figure titles.
 
     Examples
     --------
@@ -201,6 +215,7 @@ class Run:
     joints: np.ndarray
     end_effector_seen: np.ndarray
     config: ControlConfig
+    stages: dict = dataclasses.field(default_factory=lambda: dict(_KIT_STAGES))
 
     def tracking_error(self):
         """Distance to the target beyond what the workspace allows, per tick, m.
@@ -221,12 +236,14 @@ class Run:
         if len(self.t) == 0:
             return "Run(empty)"
         return (f"Run({len(self.t)} ticks, t={self.t[0]:.1f}..{self.t[-1]:.1f} s, "
-                f"nullspace={self.config.nullspace}, rms tracking error "
+                f"{self.stages.get('controller', '?')}, nullspace={self.config.nullspace}, "
+                f"keep_out={self.config.goal_keep_out:g} m, rms tracking error "
                 f"{self.rms_tracking_error(after=self.t[0] + 3.0):.3f} m, "
                 f"min clearance {self.clearance.min():.2f} m)")
 
 
-def follow_target(sim, seconds, *, config=None, progress=True, **settings):
+def follow_target(sim, seconds, *, observe=None, controller=None, config=None, progress=True,
+                  **settings):
     """Run the closed loop for ``seconds`` of simulated time and record what happened.
 
     Parameters
@@ -235,28 +252,52 @@ def follow_target(sim, seconds, *, config=None, progress=True, **settings):
         An open simulator; the run starts at its current time.
     seconds : float, > 0
         Simulated duration.
+    observe : callable ``(images, cameras) -> observation``, optional
+        The vision stage: returns an object with attributes (or a dict with keys)
+        ``end_effector``, ``target`` and ``box``, each ``(3,)`` metres or None. Default
+        :func:`ivrkit.vision.observe`; see :func:`ivrkit.control.observe_with`.
+    controller : callable ``(Tick) -> (4,)``, optional
+        The control stage: the joint velocity in rad/s for one :class:`ivrkit.control.Tick`.
+        Default :func:`ivrkit.control.pinv_controller` with the gains of ``config``.
     config : ControlConfig, optional
         The loop's settings; the defaults of :class:`ControlConfig` if not given.
     progress : bool
         Show a progress bar (``tqdm``).
     **settings
         Any field of :class:`ControlConfig` (``nullspace``, ``kp``, ``kd``, ``damping``,
-        ``rate``, ...), documented there; each overrides the same field of ``config``.
+        ``rate``, ``keep_out``, ...), documented there; each overrides the same field of
+        ``config``.
 
     Returns
     -------
     Run
+        With ``run.stages`` naming who ran each stage.
 
     Raises
     ------
     ValueError, TypeError
-        On a closed sim, an unknown setting or a bad value.
+        On a closed sim, an unknown setting or a bad value; ``nullspace=True`` with a
+        ``controller`` of your own (the null-space term is then yours to add); a stage that is
+        not callable; an observation without its three parts, or a joint velocity that is not
+        a finite ``(4,)`` array, naming the stage and the tick.
 
     >>> import ivrkit
     >>> with ivrkit.Sim(image_size=200) as sim:
     ...     run = follow_target(sim, 0.5, progress=False)
-    >>> run.q.shape, run.end_effector.shape
-    ((5, 4), (5, 3))
+    >>> run.q.shape, run.end_effector.shape, run.stages["controller"]
+    ((5, 4), (5, 3), "the kit's pinv_controller")
+
+    A controller of your own, here proportional only (no damping: fine away from
+    singularities), on the simulator's ground truth instead of vision:
+
+    >>> from ivrkit import kinematics
+    >>> def proportional(tick):
+    ...     return np.linalg.pinv(kinematics.jacobian(tick.q)) @ (2.0 * (tick.goal - tick.end_effector))
+    >>> with ivrkit.Sim(image_size=32) as sim:
+    ...     run = follow_target(sim, 0.5, controller=proportional, q_start=[0, 0.3, 0.3, 0.3],
+    ...                         observe=lambda images, cameras: sim.truth(), progress=False)
+    >>> run.stages
+    {'observe': 'your lambda', 'controller': 'your proportional'}
     >>> follow_target(None, 1.0, speed=2)
     Traceback (most recent call last):
     ...
@@ -264,7 +305,17 @@ def follow_target(sim, seconds, *, config=None, progress=True, **settings):
     """
     config = _configure(config, settings, "follow_target")
     seconds = check_number("seconds", seconds, low=0, low_open=True)
-    return _run(sim, seconds, config, progress)
+    for name, stage in (("observe", observe), ("controller", controller)):
+        if stage is not None and not callable(stage):
+            raise TypeError(f"{name} must be callable, got {type(stage).__name__}")
+    if controller is not None and config.nullspace:
+        raise ValueError("nullspace=True turns on the kit controller's null-space term; with a "
+                         "controller of your own, add the term in it (keep_out still applies)")
+    labels = {"observe": _KIT_STAGES["observe"] if observe is None
+              else stages.describe_stage(observe),
+              "controller": stages.describe_stage(controller or stages.pinv_controller)}
+    return _run(sim, seconds, config, progress, observe or vision.observe,
+                controller or stages.kit_controller(config), labels)
 
 
 def _configure(config, settings, caller):
@@ -285,6 +336,8 @@ def _signature():
     """follow_target's signature with ControlConfig's fields spelled out, for help() and Tab."""
     parameters = [inspect.Parameter("sim", inspect.Parameter.POSITIONAL_OR_KEYWORD),
                   inspect.Parameter("seconds", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+                  inspect.Parameter("observe", inspect.Parameter.KEYWORD_ONLY, default=None),
+                  inspect.Parameter("controller", inspect.Parameter.KEYWORD_ONLY, default=None),
                   inspect.Parameter("config", inspect.Parameter.KEYWORD_ONLY, default=None),
                   inspect.Parameter("progress", inspect.Parameter.KEYWORD_ONLY, default=True)]
     parameters += [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default)
@@ -295,7 +348,7 @@ def _signature():
 follow_target.__signature__ = _signature()
 
 
-def _run(sim, seconds, config, progress):
+def _run(sim, seconds, config, progress, observe, controller, labels):
     ticks = max(1, round(seconds * config.rate))
     substeps = max(1, round(config.command_rate / config.rate))
     dt = 1.0 / config.rate
@@ -303,11 +356,13 @@ def _run(sim, seconds, config, progress):
     sim.command(q)
     tracks = estimates._new_tracks(config)
     x_e = kinematics.forward_kinematics(q, check=False)
+    keep = config.goal_keep_out
     rows = []
-    for _ in progress_bar(range(ticks), enabled=progress, description="follow_target"):
+    for index in progress_bar(range(ticks), enabled=progress, description="follow_target"):
         t = sim.t
-        observation = vision.observe(sim.render(), sim.cameras)
-        x_e, x_t, box, seen = estimates._filter(t, observation, tracks, q, config, x_e)
+        seen_parts = stages.observed_parts(observe(sim.render(), sim.cameras),
+                                           f"observe ({labels['observe']}) at tick {index}")
+        x_e, x_t, box, seen = estimates._filter(t, seen_parts, tracks, q, config, x_e)
         truth = sim.truth()
         rows.append((t, q.copy(), truth.end_effector, x_e, truth.target,
                      np.full(3, np.nan) if x_t is None else x_t, truth.box,
@@ -317,15 +372,11 @@ def _run(sim, seconds, config, progress):
         if x_t is None:  # nothing to follow yet: hold still
             qdot = np.zeros(4)
         else:
-            velocity = tracks["target"].velocity()
-            qdot0 = None
-            if config.nullspace and box is not None:
-                qdot0 = nullspace._avoidance_velocity(q, box, config.avoid_gain,
-                                                      config.avoid_softness, per_link=4)
-            keep = config.goal_keep_out
             goal = x_t if keep == 0 or box is None else nullspace._keep_out(x_t, box, keep)
-            task = config.kd * velocity + config.kp * (goal - x_e)
-            qdot = pinv._joint_velocity(q, task, config.damping, qdot0)
+            track = tracks["target"]
+            tick = stages.Tick(q=q, end_effector=x_e, target=x_t, t=t, dt=dt, goal=goal, box=box,
+                               recent_t=track.times, recent_target=track.points)
+            qdot = stages.checked_velocity(controller(tick), labels["controller"], tick, index)
         for _ in range(substeps):
             q = np.clip(q + qdot * dt / substeps, _LIMITS[:, 0], _LIMITS[:, 1])
             sim.command(q)
@@ -335,7 +386,7 @@ def _run(sim, seconds, config, progress):
     columns = {name: np.array(column) for name, column in zip(names, zip(*rows))}
     spheres = dict(zip(world.SPHERE_COLOURS, columns["spheres"].transpose(1, 0, 2)))
     clearance = arm_clearance(spheres, columns["box"])
-    return Run(**columns, clearance=clearance, config=config)
+    return Run(**columns, clearance=clearance, config=config, stages=labels)
 
 
 def example_run(n=30):
