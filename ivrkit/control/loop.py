@@ -41,7 +41,7 @@ import numpy as np
 
 from ivrkit import kinematics, trajectories, vision, world
 from ivrkit.checks import check_choice, check_int, check_number, check_q
-from ivrkit.clearance import arm_clearance
+from ivrkit.clearance import arm_clearance, part_clearances
 from ivrkit.control import estimates, nullspace, stages
 from ivrkit.progress import progress_bar
 from ivrkit.workspace import workspace_distance
@@ -226,6 +226,23 @@ class Run:
         """
         distance = np.linalg.norm(self.end_effector - self.target, axis=1)
         return distance - workspace_distance(self.target)
+
+    def part_clearances(self):
+        """True gap between each part of the arm and the box, per tick, m.
+
+        Returns
+        -------
+        dict of str -> (n,) float
+            :func:`ivrkit.clearance.part_clearances` of the run's spheres and box: ``"green"``
+            (the elbow), ``"red"`` (the end effector), ``"link2"``, ``"link3"``, ...; their
+            minimum is :attr:`clearance`.
+
+        >>> gaps = example_run().part_clearances()
+        >>> bool(np.allclose(np.min(list(gaps.values()), axis=0), example_run().clearance))
+        True
+        """
+        return part_clearances(dict(zip(world.SPHERE_COLOURS, self.spheres.transpose(1, 0, 2))),
+                               self.box)
 
     def rms_tracking_error(self, after=3.0):
         """RMS of :meth:`tracking_error` over the ticks at ``t >= after`` seconds, m."""

@@ -278,9 +278,10 @@ class VisionStage:
 def describe_stage(stage):
     """Return a short text naming a stage: ``"your controller"`` or ``"the kit's observe"``.
 
-    A stage with a ``label`` (a :class:`ivrkit.coursework.Stage`, :class:`observe_with`)
-    gives its own; a :func:`functools.partial` is named after its function; a function of
-    ivrkit is the kit's, any other is yours.
+    A :class:`ivrkit.coursework.Stage` is yours or the kit's reference, as it says (its
+    ``label`` also gives the reason, for a longer note); a stage with a ``label`` of its own
+    (:class:`VisionStage`) gives that; a :func:`functools.partial` is named after its function;
+    a function of ivrkit is the kit's, any other is yours.
 
     Parameters
     ----------
@@ -295,6 +296,9 @@ def describe_stage(stage):
     >>> describe_stage(controller), describe_stage(functools.partial(pinv_controller, kp=1.0))
     ('your controller', "the kit's pinv_controller")
     """
+    mine, function = getattr(stage, "mine", None), getattr(stage, "function", None)
+    if isinstance(mine, bool) and callable(function):  # a coursework Stage: short, no reason
+        return f"your {stage.name}" if mine else describe_stage(function)
     label = getattr(stage, "label", None)
     if isinstance(label, str):
         return label

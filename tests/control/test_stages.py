@@ -104,7 +104,9 @@ def test_stages_are_named_for_figure_titles():
     assert control.describe_stage(control.pinv_controller) == "the kit's pinv_controller"
     assert control.describe_stage(vision.observe) == "the kit's observe"
     kit = student_stage("99_nowhere", "controller", reference=control.pinv_controller, folder="/")
-    assert control.describe_stage(kit) == kit.label and kit.label.startswith("the kit's")
+    assert control.describe_stage(kit) == "the kit's pinv_controller"
+    mine = dataclasses.replace(kit, function=controller, mine=True)
+    assert control.describe_stage(mine) == "your controller"
 
 
 def test_observe_with_the_kits_functions_sees_what_observe_sees():
