@@ -27,9 +27,10 @@ from ivrkit.control.loop import FALLBACKS, KEEP_OUT, ControlConfig, Run, example
 from ivrkit.control.nullspace import avoidance_velocity, keep_out, link_points
 from ivrkit.control.pinv import damped_pinv, joint_velocity, nullspace_projector
 from ivrkit.control.stages import (Tick, VisionStage, describe_stage, kit_controller,
-                                   observe_with, pinv_controller)
+                                   observe_with, pinv_controller, tracking_controller)
 
 __all__ = ["FALLBACKS", "KEEP_OUT", "ControlConfig", "Run", "Tick", "VisionStage",
            "avoidance_velocity", "damped_pinv", "describe_stage", "example_run",
            "follow_target", "joint_velocity", "keep_out", "kit_controller", "link_points",
-           "nullspace_projector", "observe_with", "pinv_controller", "slope"]
+           "nullspace_projector", "observe_with", "pinv_controller", "slope",
+           "tracking_controller"]

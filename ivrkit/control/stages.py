@@ -192,6 +192,39 @@ def _pinv_controller(tick, kp, kd, damping, use_nullspace, avoid_gain, avoid_sof
     return pinv._joint_velocity(tick.q, task, damping, qdot0)
 
 
+def tracking_controller(tick, *, kp=2.5, kd=1.0, damping=0.3):
+    """The closed-loop law alone, without a null-space term: notebook 06's controller.
+
+    The same as :func:`pinv_controller` with ``nullspace=False``; the kit's stand-in where a
+    later notebook builds on the student's 06 controller and it is not finished.
+
+    Parameters
+    ----------
+    tick : Tick
+    kp, kd, damping : float
+        As in :func:`pinv_controller`.
+
+    Returns
+    -------
+    (4,) float, rad/s
+
+    Raises
+    ------
+    TypeError
+        If ``tick`` is not a :class:`Tick`.
+
+    >>> tick = Tick(q=[0.0, 0.0, 0.5, 0.5], end_effector=[4.4, 0.0, 6.8],
+    ...             target=[4.4, 0.1, 6.8], box=[4.4, -1.0, 5.0])
+    >>> bool(np.allclose(tracking_controller(tick), pinv_controller(tick)))
+    True
+    """
+    if not isinstance(tick, Tick):
+        raise TypeError(f"tick must be an ivrkit.control.Tick, got {type(tick).__name__}")
+    kp, kd, damping = (check_number(n, x, low=0) for n, x in
+                       (("kp", kp), ("kd", kd), ("damping", damping)))
+    return _pinv_controller(tick, kp, kd, damping, False, 1.0, 1.0)
+
+
 def kit_controller(config):
     """Return :func:`pinv_controller` with the gains of ``config`` (the loop's default stage).
 
