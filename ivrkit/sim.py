@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from ivrkit import trajectories
+from ivrkit import trajectories, world
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
 from ivrkit.data import urdf_path
@@ -54,10 +54,17 @@ pybullet = _import_pybullet()
 
 LIGHTING_MODES = ("fixed", "varying")
 
+#: The two robots, and the URDF each is built from: ``"black"`` is option 4.3's arm, its joint
+#: spheres the links' near-black.
+ROBOTS = {"coloured": "robot", "black": "robot_black"}
+
 # Link indices in the URDF (a child link's index is its joint's index).
 _JOINTS = (0, 1, 2, 3)
 _SPHERE_LINKS = {"blue": 1, "green": 3, "red": 4}
 _PART_LINKS = {-1: "yellow", 0: "link1", 1: "blue", 2: "link2", 3: "link3", 4: "red"}
+
+# The renderer's clipping planes, metres from the camera.
+_NEAR, _FAR = 1.0, 60.0
 
 
 @dataclass(frozen=True)
@@ -71,6 +78,9 @@ class SimConfig:
     lighting : {"fixed", "varying"}
         ``"varying"`` sweeps the ambient light between 0.1 and 0.7 with simulated time
         (:func:`ivrkit.trajectories.ambient_light`), as the original world did.
+    robot : {"coloured", "black"}
+        The arm: ``"coloured"`` (yellow, blue, green and red joint spheres) or ``"black"``
+        (option 4.3: the same arm with its spheres the links' near-black, see :data:`ROBOTS`).
     physics_hz : int
         Physics steps per simulated second.
     position_gain, velocity_gain : float
@@ -85,6 +95,7 @@ class SimConfig:
 
     image_size: int = 800
     lighting: Literal["fixed", "varying"] = "fixed"
+    robot: Literal["coloured", "black"] = "coloured"
     physics_hz: int = 240
     position_gain: float = 0.05
     velocity_gain: float = 1.0
@@ -97,6 +108,7 @@ class SimConfig:
     def __post_init__(self):
         check_int("image_size", self.image_size, low=16, high=4096)
         check_choice("lighting", self.lighting, LIGHTING_MODES)
+        check_choice("robot", self.robot, tuple(ROBOTS))
         check_int("physics_hz", self.physics_hz, low=60, high=10000)
         for name in ("position_gain", "velocity_gain", "ambient", "diffuse", "specular"):
             check_number(name, getattr(self, name), low=0)
@@ -149,6 +161,9 @@ class Sim:
     image_size : int, pixels
         Width and height of both camera images (default 800).
     lighting : {"fixed", "varying"}
+    robot : {"coloured", "black"}
+        ``"black"`` builds option 4.3's arm, whose joint spheres are as black as its links
+        (default ``"coloured"``).
     **options
         Further fields of :class:`SimConfig`, keyword only.
 
@@ -165,10 +180,15 @@ class Sim:
     ...     q = sim.truth().joints
     >>> bool(np.allclose(q, [0.0, 0.3, -0.2, 0.1], atol=0.02))
     True
+    >>> with Sim(image_size=64, robot="black") as sim:
+    ...     image = sim.render()[0]
+    >>> u, v = sim.cameras[0].project([0.0, 0.0, 0.0]).round().astype(int)   # the yellow sphere
+    >>> sim.config.robot, image[v, u].tolist()                               # is near-black
+    ('black', [15, 15, 15])
     """
 
-    def __init__(self, image_size=800, lighting="fixed", **options):
-        self.config = SimConfig(image_size=image_size, lighting=lighting, **options)
+    def __init__(self, image_size=800, lighting="fixed", *, robot="coloured", **options):
+        self.config = SimConfig(image_size=image_size, lighting=lighting, robot=robot, **options)
         self.cameras = default_cameras(self.config.image_size)
         self._steps = 0
         self._client = pybullet.connect(pybullet.DIRECT)
@@ -183,13 +203,14 @@ class Sim:
         client = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
         pybullet.setTimeStep(1 / self.config.physics_hz, physicsClientId=client)
-        self._robot = pybullet.loadURDF(urdf_path("robot"), useFixedBase=True,
+        self._robot = pybullet.loadURDF(urdf_path(ROBOTS[self.config.robot]), useFixedBase=True,
                                         flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
                                         physicsClientId=client)
         self._target = pybullet.loadURDF(urdf_path("target_sphere"), physicsClientId=client)
         self._box = pybullet.loadURDF(urdf_path("box"), physicsClientId=client)
         self._view = [cam.gl_view_matrix() for cam in self.cameras]
-        self._projection = [cam.gl_projection_matrix(near=1.0, far=60.0) for cam in self.cameras]
+        self._projection = [cam.gl_projection_matrix(near=_NEAR, far=_FAR)
+                            for cam in self.cameras]
         self._command = np.zeros(4)
         self._drive()
         self._place_targets()
@@ -285,6 +306,8 @@ class Sim:
             Keys ``"yellow"``, ``"blue"``, ``"green"``, ``"red"`` (the spheres), ``"link1"``,
             ``"link2"``, ``"link3"``, ``"target"`` and ``"box"``. The base disc counts as
             ``"yellow"``'s body but not its pixels: a mask holds only its own colour's visual.
+            The black robot's masks carry the same names (its spheres sit where the coloured
+            robot's do).
         """
         self._check_open()
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
@@ -296,11 +319,17 @@ class Sim:
             masks = {name: (body == self._robot) & (link == index)
                      for index, name in _PART_LINKS.items()}
             # The base link holds the white disc and the yellow sphere, link 3 the green sphere
-            # and its cylinder: within those links, the sphere is the saturated pixels.
-            red, green, blue = (image[..., k].astype(int) for k in range(3))
-            saturated = np.maximum(red, np.maximum(green, blue)) > 2 * blue + 10
-            masks["yellow"] &= saturated
-            masks["green"] = masks["link3"] & (green > 2 * np.maximum(red, blue) + 10)
+            # and its cylinder: within those links, the sphere is the saturated pixels -- or,
+            # on the black robot, the pixels whose surface point lies on the sphere.
+            if self.config.robot == "black":
+                on_sphere = self._on_sphere(i)
+                masks["yellow"] &= on_sphere["yellow"]
+                masks["green"] = masks["link3"] & on_sphere["green"]
+            else:
+                red, green, blue = (image[..., k].astype(int) for k in range(3))
+                saturated = np.maximum(red, np.maximum(green, blue)) > 2 * blue + 10
+                masks["yellow"] &= saturated
+                masks["green"] = masks["link3"] & (green > 2 * np.maximum(red, blue) + 10)
             masks["link3"] &= ~masks["green"]
             masks["target"] = body == self._target
             masks["box"] = body == self._box
@@ -344,8 +373,9 @@ class Sim:
 
     def __repr__(self):
         state = "closed" if self.closed else f"t={self.t:.3f}"
+        robot = "" if self.config.robot == "coloured" else f"robot={self.config.robot!r}, "
         return (f"Sim(image_size={self.config.image_size}, "
-                f"lighting={self.config.lighting!r}, {state})")
+                f"lighting={self.config.lighting!r}, {robot}{state})")
 
     # -- inside ----------------------------------------------------------------------------------
 
@@ -372,6 +402,38 @@ class Sim:
         if self.config.lighting == "varying":
             return trajectories.ambient_light(self._steps / self.config.physics_hz)
         return self.config.ambient
+
+    def _on_sphere(self, camera):
+        """Per sphere colour, the pixels of ``camera`` whose visible surface lies on that sphere.
+
+        Each pixel's depth (from the renderer's depth buffer) puts its surface point on the
+        pixel's ray; a point within 5 mm of a sphere's surface is that sphere's.
+        """
+        size = self.config.image_size
+        depth = self._depth(camera)
+        vv, uu = np.mgrid[0:size, 0:size]
+        origin, direction = self.cameras[camera].ray(np.column_stack([uu.ravel(), vv.ravel()]))
+        forward = self.cameras[camera].rotation[2]
+        points = origin + direction * (depth.reshape(-1, 1) / (direction @ forward)[:, None])
+        centres = self.truth().spheres
+        on_sphere = {colour: (np.linalg.norm(points - centres[colour], axis=1)
+                              < world.SPHERE_RADII[colour] + 0.005).reshape(size, size)
+                     for colour in ("yellow", "green")}
+        # The white disc touches the yellow sphere's bottom, which no camera sees.
+        on_sphere["yellow"] &= (points[:, 2] > 0.005 - world.SPHERE_RADII["yellow"]).reshape(
+            size, size)
+        return on_sphere
+
+    def _depth(self, camera):
+        """``(H, W)`` distance along the optical axis of each pixel's surface, metres."""
+        size = self.config.image_size
+        near, far = _NEAR, _FAR
+        _, _, _, buffer, _ = pybullet.getCameraImage(
+            size, size, self._view[camera], self._projection[camera],
+            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self._client)
+        buffer = np.asarray(buffer, dtype=float).reshape(size, size)
+        return far * near / (far - (far - near) * buffer)
 
     def _render(self, camera, flags):
         config = self.config

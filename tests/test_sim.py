@@ -1,5 +1,7 @@
 """The simulated world: determinism, isolation, motors, trajectories, lighting, bad input."""
 
+from xml.etree import ElementTree
+
 import numpy as np
 import pytest
 
@@ -148,6 +150,7 @@ def test_bad_input_is_refused(small_sim, call, error, message):
     ({"image_size": 80.0}, TypeError, r"image_size must be an integer, got float"),
     ({"max_torque": (1, 1, 1, -1)}, ValueError, r"max_torque must be positive"),
     ({"gravity": 0}, TypeError, r"unexpected keyword argument 'gravity'"),
+    ({"robot": "grey"}, ValueError, r"robot must be one of \('coloured', 'black'\), got 'grey'"),
 ])
 def test_bad_parameters_are_refused(kwargs, error, message):
     with pytest.raises(error, match=message):
@@ -158,6 +161,8 @@ def test_truth_has_a_short_repr():
     with ivrkit.Sim(image_size=64) as sim:
         assert repr(sim.truth()).startswith("Truth(t=0.000, joints=[")
         assert repr(sim) == "Sim(image_size=64, lighting='fixed', t=0.000)"
+    with ivrkit.Sim(image_size=64, robot="black") as sim:
+        assert repr(sim) == "Sim(image_size=64, lighting='fixed', robot='black', t=0.000)"
 
 
 def test_urdf_joint_limits_match_the_world():
@@ -169,3 +174,44 @@ def test_urdf_joint_limits_match_the_world():
     finally:
         pybullet.disconnect(client)
     np.testing.assert_allclose(limits, world.JOINT_LIMITS)
+
+
+def _geometry(path):
+    """Every element of a URDF but its materials, as (tag, attributes) in document order."""
+    tree = ElementTree.parse(path)
+    return [(element.tag, element.attrib) for element in tree.iter()
+            if element.tag not in ("material", "color", "robot")]
+
+
+def test_the_black_robot_is_the_coloured_one_in_black(rng):
+    assert _geometry(ivrkit.data.urdf_path("robot_black")) == _geometry(
+        ivrkit.data.urdf_path("robot"))
+    q = random_joints(rng, 1)[0]
+    with ivrkit.Sim(image_size=200, robot="black", lighting="varying") as black, \
+            ivrkit.Sim(image_size=200, lighting="varying") as coloured:
+        for sim in (black, coloured):
+            sim.set_joints(q)
+            sim.step(2.5)                               # the brightest ambient light
+        np.testing.assert_array_equal(black.truth().joints, coloured.truth().joints)
+        for image, masks in zip(black.render(), black.segmentation()):
+            arm = np.zeros(image.shape[:2], bool)
+            for part in world.SPHERE_COLOURS + ("link1", "link2", "link3"):
+                arm |= masks[part]
+            brightest = int(image[arm].max())
+            assert brightest < 25, f"expected the black arm below 25, got {brightest}"
+
+
+def test_the_black_robots_segmentation_names_its_parts_as_the_coloured_one(rng):
+    for q in random_joints(rng, 3):
+        masks = {}
+        for robot in ("coloured", "black"):
+            with ivrkit.Sim(image_size=400, robot=robot) as sim:
+                sim.set_joints(q)
+                masks[robot] = sim.segmentation()
+        for camera in (0, 1):
+            for part, mask in masks["coloured"][camera].items():
+                differ = int((mask != masks["black"][camera][part]).sum())
+                # Only pixels on the seam where link 3 leaves the green sphere may differ.
+                assert differ <= max(3, 0.03 * mask.sum()), (
+                    f"{part}, camera {camera + 1}, q = {q}: expected the same pixels as the "
+                    f"coloured robot's (tolerance 3 %), got {differ} of {mask.sum()} different")

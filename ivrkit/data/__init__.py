@@ -1,9 +1,10 @@
 """The kit's resource files, and the functions that find and load them.
 
-``ivrkit/data/urdf/`` holds the robot, the orange target sphere and the orange box;
-``ivrkit/data/templates/`` the two template images for target detection (``sphere.png`` and
-``box.png``, rendered by ``python -m ivrkit templates``). This module only reads files: it imports
-no simulator, so vision can load its templates without reaching back into :mod:`ivrkit.sim`.
+``ivrkit/data/urdf/`` holds the robot (coloured, and black for option 4.3), the orange target
+sphere and the orange box; ``ivrkit/data/templates/`` the two template images for target
+detection (``sphere.png`` and ``box.png``, rendered by ``python -m ivrkit templates``). This
+module only reads files: it imports no simulator, so vision can load its templates without
+reaching back into :mod:`ivrkit.sim`.
 
 >>> sorted(load_templates())
 ['box', 'sphere']
@@ -19,8 +20,9 @@ import cv2
 
 from ivrkit.checks import check_choice
 
-#: The URDF files, by name.
-URDF_NAMES = ("robot", "target_sphere", "box")
+#: The URDF files, by name: the arm, option 4.3's arm with black joint spheres, the orange
+#: target sphere and the orange box.
+URDF_NAMES = ("robot", "robot_black", "target_sphere", "box")
 
 #: Template names and the files they live in, in ``ivrkit/data/templates/``.
 TEMPLATE_FILES = {"sphere": "sphere.png", "box": "box.png"}
@@ -34,7 +36,7 @@ def urdf_path(name):
 
     Parameters
     ----------
-    name : {"robot", "target_sphere", "box"}
+    name : {"robot", "robot_black", "target_sphere", "box"}
 
     Returns
     -------
