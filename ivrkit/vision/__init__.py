@@ -14,7 +14,9 @@ its segmentation masks. The stages are modules of their own, in the order the da
   (:func:`match_templates`);
 - :mod:`ivrkit.vision.target` — the orange sphere and box found and located
   (:func:`find_target`, :func:`locate_target`, :func:`locate_box`);
-- :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`).
+- :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`);
+- :mod:`ivrkit.vision.joint1` — option 4.1, joint 1 moving: q1..q4 from the spheres, the two
+  branches and continuity (:func:`all_joint_angles`, :func:`estimate_motion`).
 
 This package lists their public names.
 
@@ -49,4 +51,19 @@ __all__ = [
     "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target", "match_templates",
     "naive_reconstruction", "naive_scale", "observe", "sphere_centre", "template_masks",
     "triangulate",
+    # option 4.1 (joint 1 moving)
+    "all_joint_angles", "closed_form_branches", "estimate_motion", "mirror_branch",
+    "observability",
 ]
+
+# Option 4.1 fits the kit's SymPy-derived forward kinematics: its names load on first use, so
+# that ``import ivrkit.vision`` does not import SymPy.
+_JOINT1 = ("all_joint_angles", "closed_form_branches", "estimate_motion", "mirror_branch",
+           "observability")
+
+
+def __getattr__(name):
+    if name in _JOINT1:
+        from ivrkit.vision import joint1
+        return getattr(joint1, name)
+    raise AttributeError(f"module 'ivrkit.vision' has no attribute {name!r}")
