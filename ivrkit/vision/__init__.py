@@ -16,7 +16,11 @@ its segmentation masks. The stages are modules of their own, in the order the da
   (:func:`find_target`, :func:`locate_target`, :func:`locate_box`);
 - :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`);
 - :mod:`ivrkit.vision.joint1` — option 4.1, joint 1 moving: q1..q4 from the spheres, the two
-  branches and continuity (:func:`all_joint_angles`, :func:`estimate_motion`).
+  branches and continuity (:func:`all_joint_angles`, :func:`estimate_motion`);
+- :mod:`ivrkit.vision.silhouette` — option 4.3, black joints: the spheres as discs of the dark
+  silhouette, without colour (:func:`find_black_spheres`);
+- :mod:`ivrkit.vision.black` — those discs located and named by the chain's geometry
+  (:func:`locate_black_spheres`).
 
 This package lists their public names.
 
@@ -29,6 +33,7 @@ array([ 0.4, -0.3,  0.6])
 """
 
 from ivrkit.vision.angles import METHODS, arm_points, closed_form_angles, joint_angles
+from ivrkit.vision.black import locate_black_spheres
 from ivrkit.vision.colours import COLOURS, HUE_BANDS, Frame, classify, colour_mask
 from ivrkit.vision.detection import Blob, blob, find_spheres, fit_circle, sphere_centre
 from ivrkit.vision.matching import TemplateMatch, match_templates, template_masks
@@ -42,6 +47,7 @@ from ivrkit.vision.reconstruction import (
                                           naive_scale,
                                           triangulate,
 )
+from ivrkit.vision.silhouette import dark_mask, find_black_spheres
 from ivrkit.vision.target import find_box, find_target, locate_box, locate_target
 
 __all__ = [
@@ -51,9 +57,9 @@ __all__ = [
     "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target", "match_templates",
     "naive_reconstruction", "naive_scale", "observe", "sphere_centre", "template_masks",
     "triangulate",
-    # option 4.1 (joint 1 moving)
-    "all_joint_angles", "closed_form_branches", "estimate_motion", "mirror_branch",
-    "observability",
+    # options 4.1 (joint 1 moving) and 4.3 (black joints)
+    "all_joint_angles", "closed_form_branches", "dark_mask", "estimate_motion",
+    "find_black_spheres", "locate_black_spheres", "mirror_branch", "observability",
 ]
 
 # Option 4.1 fits the kit's SymPy-derived forward kinematics: its names load on first use, so
