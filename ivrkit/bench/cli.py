@@ -11,6 +11,9 @@ student report's figures and the course's requirements:
   with and without the null-space term;
 - speed: renders per camera at 200, 400 and 800 px, the vision tick against bare pybullet renders,
   real-time factors and the solution notebooks' execution times (:mod:`ivrkit.bench.speed`);
+- the original's options 4.1 (joint 1 moving) and 4.3 (black joints): every joint's RMSE and
+  worst error over two motions under both lights, and each pipeline's ms per frame
+  (:mod:`ivrkit.bench.options`; ``--quick`` leaves them out unless ``--only`` names them);
 - the machine: CPU, cores, load, Python and package versions.
 
 ``--quick`` (about a minute) takes fewer samples and skips the notebooks; the full run takes a
@@ -30,17 +33,22 @@ import time
 
 import numpy as np
 
-from ivrkit.bench import accuracy, speed
+from ivrkit.bench import accuracy, options, speed
 from ivrkit.bench.results import BenchResult, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
-SECTIONS = ("vision", "vision_varying", "fk", "control", "render", "tick", "notebooks")
+SECTIONS = ("vision", "vision_varying", "fk", "control", "render", "tick", "notebooks",
+            "joint1_moving", "black_joints")
+
+#: The sections of the original's options 4.1 and 4.3 (:mod:`ivrkit.bench.options`), which
+#: ``--quick`` leaves out unless ``--only`` names them.
+OPTION_SECTIONS = ("joint1_moving", "black_joints")
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
-         "render_repeats": 10, "ticks": 20}
+         "render_repeats": 10, "ticks": 20, "options_seconds": 20.0, "options_rate": 5.0}
 FULL = {"vision_seconds": 30.0, "vision_rate": 10.0, "control_seconds": 30.0,
-        "render_repeats": 30, "ticks": 60}
+        "render_repeats": 30, "ticks": 60, "options_seconds": 30.0, "options_rate": 10.0}
 
 
 def measure(*, quick=False, sections=None, solutions="solutions", progress=False,
@@ -88,9 +96,14 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
         "tick": lambda: speed.measure_tick(ticks=sizes["ticks"], progress=progress),
         "notebooks": lambda: speed.measure_notebooks(
             solutions, skip="skipped (--quick)" if quick else None, progress=progress),
+        "joint1_moving": lambda: options.measure_joint1(
+            seconds=sizes["options_seconds"], rate=sizes["options_rate"], progress=progress),
+        "black_joints": lambda: options.measure_black(
+            seconds=sizes["options_seconds"], rate=sizes["options_rate"], progress=progress),
     }
     if quick and sections is None:
         chosen.remove("vision_varying")
+        chosen = [key for key in chosen if key not in OPTION_SECTIONS]
     start = time.perf_counter()
     machine = machine_info()
     results = [runners[key]() for key in SECTIONS if key in chosen]
