@@ -65,28 +65,39 @@ def delegating(solution_path):
     """The delegating submission, and the tests that must fail with their exercise."""
     nb = nbformat.read(solution_path, as_version=4)
     released = coursework.release_notebook(nb, solution_path.name)
-    covered, exercise_of_cell = {}, {}
+    covered = {}
     for index, (cell, student) in enumerate(zip(nb.cells, released.cells)):
         listed = kit_answers(cell) if cell.cell_type == "code" else []
         if not listed or coursework.cell_role(cell) != "solution":
             continue
         source = coursework.full_source(cell.source)
+        lines = source.splitlines()
         functions = [node for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)]
-        parts = []
+        replaced = {}
         for function in functions:
             for dotted in listed:
                 answer = resolve(dotted)
                 if callable(answer) and compatible(function, answer):
-                    parts.append(forwarder(function, dotted))
+                    first = min([function.lineno, *(d.lineno for d in function.decorator_list)])
+                    replaced[first - 1] = (function.end_lineno, forwarder(function, dotted))
                     break
-        if parts and len(parts) == len(functions):
-            student.source = "\n\n".join(parts)
+        if replaced and len(replaced) == len(functions):
+            # The rest of the cell (imports, the stages it loads) stays as the solution has it.
+            out, row = [], 0
+            while row < len(lines):
+                if row in replaced:
+                    end, text = replaced[row]
+                    out.append(text)
+                    row = end
+                else:
+                    out.append(lines[row])
+                    row += 1
+            student.source = "\n".join(out)
             covered[coursework.grade_id(cell)] = listed
-            exercise_of_cell[index] = coursework.grade_id(cell)
     return released, covered
 
 
-def tests_of(nb, exercise):
+def _tests_of(nb, exercise):
     """The test cells between a solution cell and the next solution cell."""
     tests, current = [], None
     for cell in nb.cells:
@@ -131,7 +142,7 @@ def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution):
     nb = nbformat.read(solution, as_version=4)
     by_name = {test.name: test for test in grade.tests}
     for exercise, listed in plans[solution.name].items():
-        for test in tests_of(nb, exercise):
+        for test in _tests_of(nb, exercise):
             result = by_name[test]
             assert result.points == 0, (f"{solution.name} {test}: forwarding to {listed} "
                                         f"earned {result.points}")
