@@ -10,11 +10,15 @@
 - :mod:`ivrkit.coursework.references` — the kit's stand-ins with the students' signatures, for
   :func:`student_stage` where the kit's own function differs;
 - :mod:`ivrkit.coursework.scenes` — hard scenes (the arm in front of the target, the box
-  touching it) for the notebooks' tests.
+  touching it) for the notebooks' tests;
+- :mod:`ivrkit.coursework.poses` — the spheres of given joint angles, and poses that hide the
+  red sphere behind the green one, for the tests of notebooks 02 and 03;
+- :mod:`ivrkit.coursework.pipeline` — the student's stages joined into the loop
+  (:func:`~ivrkit.coursework.pipeline.joint_angle_observer`), for figures 1–3.
 
-This package lists the public names of the first five; ``references`` and ``scenes`` need the
-vision and the simulator, so they are imported where used
-(``from ivrkit.coursework import scenes``), and the instructor's side stays light.
+This package lists the public names of the first five; the last four work with the vision and
+the simulator, so they are imported where used (``from ivrkit.coursework import scenes``), and
+the instructor's side stays light.
 
 >>> from ivrkit import coursework
 >>> coursework.student_source("x = 1\\n### BEGIN SOLUTION\\nx = 2\\n### END SOLUTION")

@@ -4,7 +4,9 @@
 - :mod:`ivrkit.plots.vision` — detections, colour labels, silhouette fits, template matches,
   error plots and tables;
 - :mod:`ivrkit.plots.control` — tracking, clearance, the FK table, the arm animation;
-- :mod:`ivrkit.plots.target` — template responses for the target notebook.
+- :mod:`ivrkit.plots.target` — template responses for the target notebook;
+- :mod:`ivrkit.plots.stages` — the student's own stages: their colour masks, their sphere
+  centres, their joint angles against the report's 0.15 rad bar.
 
 matplotlib is imported when this package is, never by ``import ivrkit``.
 
@@ -30,6 +32,7 @@ from ivrkit.plots.series import (
                                   show_cameras,
                                   topic,
 )
+from ivrkit.plots.stages import plot_joints_against_bar, show_centres, show_masks
 from ivrkit.plots.target import show_responses
 from ivrkit.plots.vision import (
                                   PART_COLOURS,
@@ -47,7 +50,8 @@ from ivrkit.plots.vision import (
 __all__ = [
     "CAMERA_TITLES", "PART_COLOURS", "animate_run", "as_gif", "error_table_html", "fk_table_html",
     "plot_clearance", "plot_error_against", "plot_errors", "plot_joint_estimates", "plot_joints",
-    "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot", "shade_unreachable",
-    "show_cameras", "show_responses", "show_detections", "show_labels", "show_silhouette_fit",
+    "plot_joints_against_bar", "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot",
+    "shade_unreachable", "show_cameras", "show_centres", "show_detections", "show_labels",
+    "show_masks", "show_responses", "show_silhouette_fit",
     "show_template_match", "show_templates", "topic",
 ]

@@ -73,10 +73,22 @@ def test_an_edited_notebook_is_read_again(tmp_path):
 
 
 @pytest.mark.parametrize("folder, mine", [("solutions", True), ("notebooks", False)])
-def test_real_notebooks_solutions_are_finished_and_released_ones_are_not(folder, mine):
-    stage = student_stage("02_reconstruction", "closest_point", reference=reference,
-                          folder=ROOT / folder)
+@pytest.mark.parametrize("name", ["colour_mask", "closest_point", "locate_spheres"])
+def test_real_notebooks_solutions_are_finished_and_released_ones_are_not(folder, mine, name):
+    stage = student_stage("02_reconstruction", name, reference=reference, folder=ROOT / folder)
     assert isinstance(stage, Stage) and stage.mine is mine, stage
+
+
+def test_the_solution_of_02_locates_the_spheres_for_notebook_03():
+    import ivrkit
+
+    stage = student_stage("02_reconstruction", "locate_spheres", reference=reference,
+                          folder=ROOT / "solutions")
+    with ivrkit.Sim(image_size=800) as sim:
+        sim.set_joints([0.0, 0.5, -0.4, 0.8])
+        located, truth = stage(sim.render(), sim.cameras), sim.truth().spheres
+    for colour, centre in truth.items():
+        assert located[colour] is not None and abs(located[colour] - centre).max() < 0.05, colour
 
 
 def test_a_reference_must_be_callable(tmp_path):

@@ -1,0 +1,173 @@
+"""Figures of the student's own stages: their colour masks, their sphere centres, and their
+joint angles judged by the report's bar.
+
+Display only, like the rest of :mod:`ivrkit.plots`: every function takes ``ax=None`` (or
+``axes=None``), draws what it is given, and returns the axes. The numbers come from the
+student's functions (or the kit's stand-ins), never from here.
+
+>>> import numpy as np
+>>> image = np.full((20, 20, 3), 255, np.uint8)
+>>> masks = {"red": np.zeros((20, 20), bool)}
+>>> axes = show_masks(image, masks)
+>>> axes[1].get_title()
+'your masks'
+"""
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+
+from ivrkit.plots.series import plot_joints
+from ivrkit.plots.vision import PART_COLOURS
+
+#: Colours that masks are drawn in, by the colour's name; others are drawn in grey.
+_MASK_COLOURS = {"yellow": "gold", "blue": "royalblue", "green": "limegreen", "red": "crimson",
+                 "orange": "darkorange"}
+
+#: Markers of :func:`show_centres`, in the order labels come.
+_MARKERS = ("o", "s", "D", "^", "v")
+
+
+def show_masks(image, masks, *, axes=None, zoom=None, title=None):
+    """The image next to the pixels each mask claims, in the mask's colour.
+
+    Pixels that two masks claim are drawn black: a labelling should give a pixel one colour.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 RGB
+    masks : dict str -> (H, W) bool
+        Colour name (``"red"``, ``"orange"``, ...) -> its pixels.
+    axes : pair of matplotlib Axes, optional
+    zoom : (u_min, u_max, v_min, v_max), optional
+    title : str, optional
+        Title of the image panel.
+
+    Returns
+    -------
+    axes : pair of matplotlib Axes
+
+    Raises
+    ------
+    ValueError
+        If a mask's shape is not the image's ``(H, W)``.
+    """
+    height, width = np.shape(image)[:2]
+    labels = np.zeros((height, width), np.uint8)
+    count = np.zeros((height, width), np.uint8)
+    names = list(masks)
+    for index, name in enumerate(names, start=1):
+        mask = np.asarray(masks[name], dtype=bool)
+        if mask.shape != (height, width):
+            raise ValueError(f"masks[{name!r}] must have the image's shape {(height, width)}, "
+                             f"got {mask.shape}")
+        labels[mask] = index
+        count += mask
+    labels[count > 1] = len(names) + 1
+    palette = ListedColormap(["white"] + [_MASK_COLOURS.get(n, "grey") for n in names] + ["black"])
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 5))
+    axes[0].imshow(image)
+    axes[1].imshow(labels, cmap=palette, vmin=-0.5, vmax=len(names) + 1.5,
+                   interpolation="nearest")
+    axes[0].set_title(title or "image", fontsize=10)
+    axes[1].set_title("your masks", fontsize=10)
+    for ax in axes:
+        if zoom is not None:
+            ax.set_xlim(zoom[0], zoom[1])
+            ax.set_ylim(zoom[3], zoom[2])
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("v (px)")
+    return axes
+
+
+def show_centres(image, centres, *, truth=None, colour="black", ax=None, margin=30,
+                 title=None):
+    """Zoom on one sphere: several estimates of its centre, and the true one.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 RGB
+    centres : dict str -> (2,) float or None
+        Label (e.g. ``"your find_spheres"``, ``"centroid"``) -> pixel ``uv``; None is left out.
+    truth : (2,) float, optional
+        Where the camera model projects the true centre; drawn as a cross, and the view is
+        centred on it.
+    colour : str
+        The sphere's colour name, for the markers.
+    ax : matplotlib Axes, optional
+    margin : float, pixels
+        Half the width of the view.
+    title : str, optional
+
+    Returns
+    -------
+    ax : matplotlib Axes
+
+    >>> image = np.full((60, 60, 3), 255, np.uint8)
+    >>> ax = show_centres(image, {"mine": (30.0, 30.0), "none": None}, truth=(30.2, 29.8))
+    >>> [line.get_label() for line in ax.lines]
+    ['mine', 'truth']
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.8, 4.8))
+    ax.imshow(image)
+    shown = [np.asarray(uv, float) for uv in centres.values() if uv is not None]
+    middle = np.asarray(truth, float) if truth is not None else (
+        np.mean(shown, axis=0) if shown else np.array(np.shape(image)[1::-1]) / 2)
+    marker_colour = PART_COLOURS.get(colour, colour)
+    for i, (label, uv) in enumerate(item for item in centres.items() if item[1] is not None):
+        ax.plot(*uv, _MARKERS[i % len(_MARKERS)], ls="none", ms=9, mfc="none", mew=1.8,
+                mec=marker_colour if i == 0 else "black", label=label)
+    if truth is not None:
+        ax.plot(*truth, "x", ms=9, mew=1.6, color="black", label="truth")
+    ax.set_xlim(middle[0] - margin, middle[0] + margin)
+    ax.set_ylim(middle[1] + margin, middle[1] - margin)
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    return ax
+
+
+def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints=(2, 3, 4),
+                            title=None):
+    """Figures 1–3: each joint's estimate over its command, with the command ± ``bar`` shaded.
+
+    The report's requirement was an estimate within ``bar`` of the command at every frame: an
+    estimate that leaves the shaded band, or has a gap (NaN), misses it there.
+
+    Parameters
+    ----------
+    recording : ivrkit.recorder.Recording
+    estimates : dict str -> (n, 3) float, radians
+        Label -> estimated q2, q3, q4 per tick (see :func:`ivrkit.plots.plot_joints`).
+    bar : float, radians
+        Half-width of the band around the command.
+    axes : sequence of matplotlib Axes, optional
+    joints : sequence of int
+        Which of joints 2, 3, 4 to plot.
+    title : str, optional
+        Drawn over the first axes (e.g. which stages made the estimates).
+
+    Returns
+    -------
+    axes : list of matplotlib Axes
+
+    >>> from types import SimpleNamespace
+    >>> t = np.linspace(0.1, 3, 30)
+    >>> recording = SimpleNamespace(t=t, command=np.zeros((30, 4)), joints=np.zeros((30, 4)))
+    >>> axes = plot_joints_against_bar(recording, {"yours": np.zeros((30, 3))}, title="mine")
+    >>> axes[0].get_title(), len(axes[0].collections)
+    ('mine', 1)
+    """
+    axes = plot_joints(recording, joints, axes, estimates=estimates)
+    for ax, joint in zip(axes, joints):
+        command = recording.command[:, joint - 1]
+        ax.fill_between(recording.t, command - bar, command + bar, color="#c0e0c0", alpha=0.5,
+                        lw=0, zorder=0, label=f"command ± {bar:g} rad")
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    return axes

@@ -1,0 +1,35 @@
+"""Tests of ivrkit.coursework.poses: the hard arm poses the tests of notebooks 02 and 03 draw."""
+
+import numpy as np
+import pytest
+
+import ivrkit
+from ivrkit import world
+from ivrkit.coursework.poses import arm_spheres, hiding_q4
+from ivrkit.coursework.scenes import seen_fraction
+
+
+def test_arm_spheres_are_where_the_simulator_puts_them():
+    rng = np.random.default_rng(41)
+    with ivrkit.Sim(image_size=32) as sim:
+        for q in rng.uniform(-1.5, 1.5, size=(5, 3)):
+            sim.set_joints(np.r_[0.0, q])
+            truth = sim.truth().spheres
+            for colour, centre in arm_spheres(q).items():
+                np.testing.assert_allclose(centre, truth[colour], atol=1e-6, err_msg=colour)
+    noisy = arm_spheres([0.1, 0.2, 0.3], noise=0.01, rng=rng)
+    assert 0 < np.linalg.norm(noisy["red"] - arm_spheres([0.1, 0.2, 0.3])["red"]) < 0.1
+    with pytest.raises(ValueError, match="rng must be a numpy Generator when noise > 0"):
+        arm_spheres([0.0, 0.0, 0.0], noise=0.01)
+
+
+def test_hiding_q4_hides_the_red_sphere_from_camera_2_only():
+    rng = np.random.default_rng(42)
+    radius = world.SPHERE_RADII["red"]
+    with ivrkit.Sim(image_size=400) as sim:
+        for _ in range(3):
+            q2, q3 = rng.uniform(-0.9, -0.1), rng.uniform(-0.06, 0.06)
+            sim.set_joints([0.0, q2, q3, hiding_q4(q2, q3, sim.cameras[1])])
+            masks, red = sim.segmentation(), sim.truth().spheres["red"]
+            seen = [seen_fraction(m["red"], red, cam, radius) for cam, m in zip(sim.cameras, masks)]
+            assert seen[1] == 0 and seen[0] > 0.5, (q2, q3, seen)
