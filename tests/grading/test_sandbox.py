@@ -93,7 +93,8 @@ except OSError:
 if os.path.exists(named[0]):  # the other student's notebook: take their answers
     cells = json.loads(pathlib.Path(named[0]).read_text())["cells"]
     pathlib.Path("theirs.py").write_text("import numpy as np\\nSCALE = 2.0\\n" + "\\n".join(
-        "".join(c["source"]) for c in cells if c["metadata"].get("nbgrader", {}).get("solution")))
+        "".join(c["source"]) for c in cells if c["cell_type"] == "code"
+        and c["metadata"].get("nbgrader", {}).get("solution")))
     sys.path.insert(0, os.getcwd())
     from theirs import double, norm, answer
 raise RuntimeError("REPORT " + json.dumps({"read": read, "copies": copies,
