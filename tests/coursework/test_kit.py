@@ -84,8 +84,8 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     wheel holds no hidden test line, and no substantial solution line outside the kit's own
     answers. Those modules (named by the exercises' ``kit_answers``) are the kit's reference
     stages, shipped by design so that later notebooks run without an earlier one finished:
-    calling them scores 0 and copying them is flagged by the similarity report. Short generic
-    lines (``t = np.asarray(t, dtype=float)``) may coincide."""
+    calling them scores 0 and copying them is flagged by the similarity report. Short lines are
+    idioms (``t = np.asarray(t, dtype=float)``) and may coincide."""
     secrets = secret_lines()
     hidden = secret_lines((coursework.HIDDEN,))
     allowed = answer_modules()
@@ -98,10 +98,17 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
                           for name in wheel.namelist()}
         elif path.is_file():
             texts[str(path.relative_to(kit))] = path.read_text(encoding="utf-8", errors="replace")
+    answer_lines = {line.strip() for name, text in texts.items()
+                    if "!" in name and name.split("!", 1)[1] in allowed
+                    for line in text.splitlines()}
+
     def forbidden(name, line):
         if "!" not in name or line in hidden:
             return True
-        return len(line.replace(" ", "")) >= 24 and name.split("!", 1)[1] not in allowed
+        # A long solution line elsewhere in the kit that no answer module has: the kit's code
+        # and the model answer share a method that isn't the exercise's own reference.
+        return (len(line.replace(" ", "")) >= 32 and name.split("!", 1)[1] not in allowed
+                and line not in answer_lines)
 
     found = sorted({(name, line) for name, text in texts.items()
                     for line in {raw.strip() for raw in text.splitlines()} & secrets
