@@ -170,8 +170,10 @@ def test_bad_input_is_refused(call, message):
         call()
 
 
-def test_importing_vision_does_not_import_sympy():
-    code = "import sys, ivrkit.vision; assert 'sympy' not in sys.modules"
+def test_importing_vision_loads_no_display_or_jupyter():
+    """Vision may use kinematics (SymPy, derived once), the stage before it; never display."""
+    code = ("import sys, ivrkit.vision; shown = [m for m in ('matplotlib', 'ipywidgets', "
+            "'IPython') if m in sys.modules]; assert not shown, shown")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
