@@ -222,6 +222,8 @@ def tracking_controller(tick, *, kp=2.5, kd=1.0, damping=0.3):
         raise TypeError(f"tick must be an ivrkit.control.Tick, got {type(tick).__name__}")
     kp, kd, damping = (check_number(n, x, low=0) for n, x in
                        (("kp", kp), ("kd", kd), ("damping", damping)))
+    # The private core, not pinv_controller: 07 lists pinv_controller as its own answer, and
+    # this stand-in for 06 must not reach it.
     return _pinv_controller(tick, kp, kd, damping, False, 1.0, 1.0)
 
 

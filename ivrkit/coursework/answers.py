@@ -35,8 +35,12 @@ def listed_answers(cell):
     return [name for name in listed if isinstance(name, str)] if isinstance(listed, list) else []
 
 
-def _resolve(dotted):
-    """The callable a dotted name or ``module:path`` names, or None."""
+def resolve_name(dotted):
+    """Return what a dotted name (``"numpy.linalg.norm"``) or ``"module:path"`` names, or None.
+
+    >>> resolve_name("ivrkit.kinematics.jacobian").__name__
+    'jacobian'
+    """
     module, _, path = dotted.partition(":")
     parts = dotted.split(".") if not path else [module, *path.split(".")]
     for cut in range(len(parts), 0, -1):
@@ -89,7 +93,7 @@ class AnswerWatch:
             if not listed:
                 continue
             for dotted in listed:
-                code = _code(_resolve(dotted))
+                code = _code(resolve_name(dotted))
                 if code is not None:
                     self._answers[id(code)] = (f"{dotted.replace(':', '.')}()", index)
             for name in _defined(full_source(cell.source)):

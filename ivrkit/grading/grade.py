@@ -385,12 +385,8 @@ def run(args):
     if args.jobs < 1:
         print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
         return 2
-    if args.manual:  # a broken marks file is told before hours of grading, not after
-        try:
-            read_marks(args.manual)
-        except (OSError, ValueError) as error:
-            print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
-            return 2
+    if _broken_marks(args):  # told before hours of grading, not after
+        return 2
     try:
         limits, (kind, why) = limits_from(args), choose_sandbox(args.sandbox)
     except (ValueError, SandboxError) as error:  # bad limits, or no bwrap for "bubblewrap"
@@ -402,18 +398,26 @@ def run(args):
     return write_results(grades, args)
 
 
+def _broken_marks(args):
+    """True (and the error printed) if ``--manual`` names a marks file that cannot be merged."""
+    if not args.manual:
+        return False
+    try:
+        read_marks(args.manual)
+    except (OSError, ValueError) as error:
+        print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
+        return True
+    return False
+
+
 def run_merge(args):
     """``ivrkit grade --merge JSON ...``: the grades of many jobs, written as one run's."""
     if args.submissions:
         print("ivrkit grade: give either submissions to grade or --merge JSON files, not both",
               file=sys.stderr)
         return 2
-    if args.manual:
-        try:
-            read_marks(args.manual)
-        except (OSError, ValueError) as error:
-            print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
-            return 2
+    if _broken_marks(args):
+        return 2
     try:
         grades = merge.read_grades(args.merge)
     except ValueError as error:

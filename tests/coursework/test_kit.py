@@ -28,28 +28,19 @@ def secret_lines(kinds=(coursework.SOLUTION, coursework.HIDDEN)):
 
 def answer_modules():
     """The kit's modules that implement an exercise's method (its cells' kit_answers)."""
-    import importlib
     import inspect
 
+    from ivrkit.coursework.answers import resolve_name
     from ivrkit.grading.plan import kit_answers
 
     files = set()
     for path in sorted(SOLUTIONS.glob("*.ipynb")):
         for cell in nbformat.read(path, as_version=4).cells:
             for dotted in kit_answers(cell):
-                parts = dotted.replace(":", ".").split(".")
-                for cut in range(len(parts), 0, -1):
-                    try:
-                        value = importlib.import_module(".".join(parts[:cut]))
-                    except ImportError:
-                        continue
-                    for part in parts[cut:]:
-                        value = getattr(value, part, value)
-                    module = inspect.getmodule(value)
-                    if module is not None and module.__name__.startswith("ivrkit"):
-                        files.add(module.__name__.replace(".", "/") + ".py")
-                        files.add(module.__name__.replace(".", "/") + "/__init__.py")
-                    break
+                module = inspect.getmodule(resolve_name(dotted))
+                if module is not None and module.__name__.startswith("ivrkit"):
+                    files.add(module.__name__.replace(".", "/") + ".py")
+                    files.add(module.__name__.replace(".", "/") + "/__init__.py")
     return files
 
 

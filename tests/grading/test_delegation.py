@@ -10,7 +10,6 @@ delegation message. The honest solutions are graded in tests/grading/test_gradin
 """
 
 import ast
-import importlib
 import inspect
 from pathlib import Path
 
@@ -18,23 +17,11 @@ import nbformat
 import pytest
 
 from ivrkit import coursework, grading
+from ivrkit.coursework.answers import resolve_name
 from ivrkit.grading.plan import kit_answers
 
 ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
-
-
-def resolve(dotted):
-    parts = dotted.replace(":", ".").split(".")
-    for cut in range(len(parts), 0, -1):
-        try:
-            value = importlib.import_module(".".join(parts[:cut]))
-        except ImportError:
-            continue
-        for part in parts[cut:]:
-            value = getattr(value, part)
-        return value
-    raise ImportError(dotted)
 
 
 def forwarder(function, dotted):
@@ -76,7 +63,7 @@ def delegating(solution_path):
         replaced = {}
         for function in functions:
             for dotted in listed:
-                answer = resolve(dotted)
+                answer = resolve_name(dotted)
                 if callable(answer) and compatible(function, answer):
                     first = min([function.lineno, *(d.lineno for d in function.decorator_list)])
                     replaced[first - 1] = (function.end_lineno, forwarder(function, dotted))
