@@ -2,7 +2,7 @@
 
 The data flows through the modules in this order::
 
-    world, data, camera, sim (the world, its cameras, the simulation)
+    geometry, data, camera, sim (the world, its cameras, the simulation)
     -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
     -> vision/ (pixels -> 3-D positions, joint angles, the target)
     -> control/ (the closed loop, null space)
@@ -23,7 +23,7 @@ Submodules are imported on first use, so ``import ivrkit`` stays light: it never
 matplotlib, ipywidgets or Jupyter.
 
 >>> import ivrkit
->>> ivrkit.world.LINK_LENGTHS
+>>> ivrkit.geometry.LINK_LENGTHS
 (2.5, 3.5, 3.0)
 """
 
@@ -36,7 +36,7 @@ __all__ = ["Camera", "Sim", "SimConfig", "Truth"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "checks", "world", "data", "trajectories", "camera", "sim", "recorder", "progress",
+    "checks", "geometry", "data", "trajectories", "camera", "sim", "recorder", "progress",
     "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
     "coursework", "grading", "bench", "templates",
 }

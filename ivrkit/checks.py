@@ -9,7 +9,7 @@ import numbers
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 
 
 def check_array(name, value, shape, *, finite=True):
@@ -142,7 +142,7 @@ def check_q(q, *, name="q", limits=True):
     name : str
         The parameter's name, for error messages.
     limits : bool
-        Whether to insist on :data:`ivrkit.world.JOINT_LIMITS`.
+        Whether to insist on :data:`ivrkit.geometry.JOINT_LIMITS`.
 
     Returns
     -------
@@ -174,7 +174,7 @@ def check_q(q, *, name="q", limits=True):
 
 def _within_limits(name, q):
     """``q`` (4,) clipped onto the joint limits; a ValueError naming the joint if it is outside."""
-    limits = np.asarray(world.JOINT_LIMITS, dtype=float)
+    limits = np.asarray(geometry.JOINT_LIMITS, dtype=float)
     for i, (angle, (low, high)) in enumerate(zip(q, limits)):
         # A hair of tolerance so that limits computed in float (pi/2) are accepted.
         if not low - 1e-9 <= angle <= high + 1e-9:

@@ -1,6 +1,6 @@
 """How far the arm is from the box: distances between points, links and an upright box.
 
-The box is an upright ``ivrkit.world.BOX_SIZE`` cuboid given by its centre; the arm is the union
+The box is an upright ``ivrkit.geometry.BOX_SIZE`` cuboid given by its centre; the arm is the union
 of its four spheres and three link cylinders. Used to measure a run (``Run.clearance``), to
 plot clearances and by the null-space task (:mod:`ivrkit.control.nullspace`). Positions in
 metres, world frame.
@@ -11,15 +11,15 @@ metres, world frame.
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_points
 
 #: Half the box's size along x, y, z, m.
-BOX_HALF_SIZE = np.asarray(world.BOX_SIZE, dtype=float) / 2
+BOX_HALF_SIZE = np.asarray(geometry.BOX_SIZE, dtype=float) / 2
 
 # The arm as capsules: (start sphere, end sphere, radius); spheres cover the cylinders' ends.
-_LINKS = (("yellow", "blue", world.LINK_RADII[0]), ("blue", "green", world.LINK_RADII[1]),
-          ("green", "red", world.LINK_RADII[2]))
+_LINKS = (("yellow", "blue", geometry.LINK_RADII[0]), ("blue", "green", geometry.LINK_RADII[1]),
+          ("green", "red", geometry.LINK_RADII[2]))
 
 
 def box_offset(points, box):
@@ -123,19 +123,19 @@ def part_clearances(spheres, box):
     >>> round(gaps["link3"], 6), round(gaps["red"], 6)  # link 3 (r 0.1) passes 0.8 m from it
     (0.7, 0.7)
     """
-    missing = [name for name in world.SPHERE_COLOURS if name not in spheres]
+    missing = [name for name in geometry.SPHERE_COLOURS if name not in spheres]
     if missing:
-        raise ValueError(f"spheres must have {world.SPHERE_COLOURS!r}, missing {missing!r}")
+        raise ValueError(f"spheres must have {geometry.SPHERE_COLOURS!r}, missing {missing!r}")
     centres = {}
     single = False
-    for name in world.SPHERE_COLOURS:
+    for name in geometry.SPHERE_COLOURS:
         centres[name], single = check_points(f"spheres[{name!r}]", spheres[name])
     boxes, box_single = check_points("box", box)
     n = max(len(boxes), *(len(c) for c in centres.values()))
     centres = {name: np.broadcast_to(c, (n, 3)) for name, c in centres.items()}
     boxes = np.broadcast_to(boxes, (n, 3))
     gaps = {name: np.linalg.norm(box_offset(centres[name], boxes), axis=1)
-            - world.SPHERE_RADII[name] for name in world.SPHERE_COLOURS}
+            - geometry.SPHERE_RADII[name] for name in geometry.SPHERE_COLOURS}
     for i, (a, b, radius) in enumerate(_LINKS):
         gaps[f"link{i + 1}"] = _segment_box_distance(centres[a], centres[b], boxes) - radius
     return {name: float(g[0]) if single and box_single else g for name, g in gaps.items()}

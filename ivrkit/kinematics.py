@@ -32,14 +32,14 @@ from dataclasses import dataclass
 import numpy as np
 import sympy
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_q
 
 #: The joint variables q1..q4 (real SymPy symbols) used in every symbolic expression.
 JOINT_SYMBOLS = sympy.symbols("q1:5", real=True)
 
 #: Names of the points on the arm, from the base out (the spheres that mark them).
-POINT_NAMES = world.SPHERE_COLOURS
+POINT_NAMES = geometry.SPHERE_COLOURS
 
 
 @dataclass(frozen=True)
@@ -65,21 +65,21 @@ class Joint:
 
 
 def _build_chain():
-    l1, l2, _ = world.LINK_LENGTHS
+    l1, l2, _ = geometry.LINK_LENGTHS
     names = "xyz"
-    axes = [names[int(np.argmax(axis))] for axis in world.JOINT_AXES]
+    axes = [names[int(np.argmax(axis))] for axis in geometry.JOINT_AXES]
     offsets = [(0.0, 0.0, 0.0), (0.0, 0.0, l1), (0.0, 0.0, 0.0), (0.0, 0.0, l2)]
     points = ["yellow", "blue", "", "green"]
     return tuple(Joint(axis, offset, tuple(float(v) for v in limits), point)
-                 for axis, offset, limits, point in zip(axes, offsets, world.JOINT_LIMITS, points))
+                 for axis, offset, limits, point in zip(axes, offsets, geometry.JOINT_LIMITS, points))
 
 
 #: The arm as data: joint 1 about z at the origin; joints 2 (x) and 3 (y) at the top of link 1;
-#: joint 4 (x) at the end of link 2. Numbers come from :mod:`ivrkit.world`.
+#: joint 4 (x) at the end of link 2. Numbers come from :mod:`ivrkit.geometry`.
 CHAIN = _build_chain()
 
 #: The end effector's offset from joint 4 along link 3, in joint 4's frame, m.
-END_EFFECTOR_OFFSET = (0.0, 0.0, float(world.LINK_LENGTHS[2]))
+END_EFFECTOR_OFFSET = (0.0, 0.0, float(geometry.LINK_LENGTHS[2]))
 
 
 def rotation(axis, angle):
@@ -306,7 +306,7 @@ def forward_kinematics(q, *, check=True):
     Parameters
     ----------
     q : (4,) or (n, 4) float, radians
-        Joint angles within :data:`ivrkit.world.JOINT_LIMITS`.
+        Joint angles within :data:`ivrkit.geometry.JOINT_LIMITS`.
     check : bool
         Validate ``q`` (shape, finite, limits). Inner loops that pass a checked float array
         may skip it.

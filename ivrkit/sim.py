@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from ivrkit import trajectories, world
+from ivrkit import geometry, trajectories
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
 from ivrkit.data import urdf_path
@@ -234,7 +234,7 @@ class Sim:
         Parameters
         ----------
         q : (4,) float, radians
-            Targets for joints 1–4, each within its limits (``ivrkit.world.JOINT_LIMITS``).
+            Targets for joints 1–4, each within its limits (``ivrkit.geometry.JOINT_LIMITS``).
 
         Raises
         ------
@@ -417,10 +417,10 @@ class Sim:
         points = origin + direction * (depth.reshape(-1, 1) / (direction @ forward)[:, None])
         centres = self.truth().spheres
         on_sphere = {colour: (np.linalg.norm(points - centres[colour], axis=1)
-                              < world.SPHERE_RADII[colour] + 0.005).reshape(size, size)
+                              < geometry.SPHERE_RADII[colour] + 0.005).reshape(size, size)
                      for colour in ("yellow", "green")}
         # The white disc touches the yellow sphere's bottom, which no camera sees.
-        on_sphere["yellow"] &= (points[:, 2] > 0.005 - world.SPHERE_RADII["yellow"]).reshape(
+        on_sphere["yellow"] &= (points[:, 2] > 0.005 - geometry.SPHERE_RADII["yellow"]).reshape(
             size, size)
         return on_sphere
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.data import TEMPLATE_FILES, TEMPLATE_MARGIN, template_directory
 from ivrkit.sim import Sim
 
@@ -54,9 +54,9 @@ def render_templates():
         camera = sim.cameras[0]
         truth = sim.truth()
     distance_sphere = np.linalg.norm(truth.target - np.asarray(camera.position))
-    sphere_half = camera.focal_length * world.TARGET_RADIUS / distance_sphere
+    sphere_half = camera.focal_length * geometry.TARGET_RADIUS / distance_sphere
     box_depth = camera.to_camera(truth.box)[2]
-    half_extent = np.asarray(world.BOX_SIZE) / 2
+    half_extent = np.asarray(geometry.BOX_SIZE) / 2
     box_half = camera.focal_length * np.array([half_extent[1], half_extent[2]]) / box_depth
     return {"sphere": _crop(image, camera.project(truth.target), (sphere_half, sphere_half)),
             "box": _crop(image, camera.project(truth.box), box_half)}

@@ -110,7 +110,7 @@ def sinusoids(t, *, amplitudes, periods, phases=(0.0, 0.0, 0.0, 0.0)):
     ----------
     t : float or (n,) float, seconds
     amplitudes : (4,) float, radians
-        :math:`a_j`, each within joint j's limits (``ivrkit.world.JOINT_LIMITS``): |a_1| <= π,
+        :math:`a_j`, each within joint j's limits (``ivrkit.geometry.JOINT_LIMITS``): |a_1| <= π,
         |a_j| <= π/2 for joints 2–4.
     periods : (4,) float, seconds
         :math:`T_j > 0`.

@@ -7,7 +7,7 @@ import cv2
 import ipywidgets
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 
 
 def _png(image):
@@ -51,7 +51,7 @@ def joint_viewer(sim, *, q=(0.0, 0.0, 0.0, 0.0), width=360):
         ipywidgets.FloatSlider(value=float(angle), min=float(low), max=float(high), step=0.01,
                                description=f"q{i + 1}", continuous_update=True,
                                readout_format=".2f", layout=ipywidgets.Layout(width="420px"))
-        for i, (angle, (low, high)) in enumerate(zip(q, world.JOINT_LIMITS))
+        for i, (angle, (low, high)) in enumerate(zip(q, geometry.JOINT_LIMITS))
     ]
     images = [ipywidgets.Image(format="png", layout=ipywidgets.Layout(width=f"{width}px"))
               for _ in range(2)]

@@ -32,10 +32,10 @@ array([0.  , 1.  , 4.61])
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_points
 
-_L1, _L2, _L3 = world.LINK_LENGTHS
+_L1, _L2, _L3 = geometry.LINK_LENGTHS
 #: Centre of the shell: joints 2 and 3, m.
 SHELL_CENTRE = np.array([0.0, 0.0, _L1])
 #: Inner and outer radius of the shell (q4 at its limit, and q4 = 0), m.

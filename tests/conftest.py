@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import world
+from ivrkit import geometry
 
 
 @pytest.fixture
@@ -21,7 +21,7 @@ def rng():
 
 def random_joints(rng, n):
     """``(n, 4)`` joint angles drawn uniformly within the limits."""
-    return rng.uniform(world.JOINT_LIMITS[:, 0], world.JOINT_LIMITS[:, 1], size=(n, 4))
+    return rng.uniform(geometry.JOINT_LIMITS[:, 0], geometry.JOINT_LIMITS[:, 1], size=(n, 4))
 
 
 @pytest.fixture

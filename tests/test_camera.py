@@ -125,8 +125,8 @@ def _hidden_by_link(cam, centre, radius, start, end, link_radius):
 
 def _links(spheres):
     """Each sphere's own link cylinders: mask name -> (start, end, radius), from robot.urdf."""
-    yellow, blue, green, red = (spheres[colour] for colour in ivrkit.world.SPHERE_COLOURS)
-    radii = ivrkit.world.LINK_RADII
+    yellow, blue, green, red = (spheres[colour] for colour in ivrkit.geometry.SPHERE_COLOURS)
+    radii = ivrkit.geometry.LINK_RADII
     link1 = (np.array([0.0, 0.0, 0.9]), blue, radii[0])  # its visible part starts at z = 0.9
     link2, link3 = (blue, green, radii[1]), (green, red, radii[2])
     return {"yellow": {"link1": link1}, "blue": {"link1": link1, "link2": link2},
@@ -140,7 +140,7 @@ def test_projection_agrees_with_the_renderer_as_the_readme_states(rng):
     visible: nothing else drawn within 2 px of its outline, no link of its own in front of it, and
     the outline inside the image. The pixels are the renderer's own (``Sim.segmentation``).
     """
-    radii = dict(ivrkit.world.SPHERE_RADII, target=ivrkit.world.TARGET_RADIUS)
+    radii = dict(ivrkit.geometry.SPHERE_RADII, target=ivrkit.geometry.TARGET_RADIUS)
     to_centre, to_outline, names = [], [], []
     with ivrkit.Sim(image_size=800) as sim:
         size = sim.config.image_size

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from ivrkit import clearance, kinematics, world
+from ivrkit import clearance, geometry, kinematics
 
-LIMITS = np.asarray(world.JOINT_LIMITS)
+LIMITS = np.asarray(geometry.JOINT_LIMITS)
 
 
 def random_q(rng, n=1, margin=0.05):
@@ -22,10 +22,10 @@ def test_part_clearances_match_dense_sampling():
     for i, (a, b) in enumerate((("yellow", "blue"), ("blue", "green"), ("green", "red"))):
         samples = spheres[a] + s * (spheres[b] - spheres[a])
         dense = np.min([clearance.box_distance(p, box) for p in samples], axis=0)
-        np.testing.assert_allclose(gaps[f"link{i + 1}"], dense - world.LINK_RADII[i], atol=1e-5)
-    for name in world.SPHERE_COLOURS:
+        np.testing.assert_allclose(gaps[f"link{i + 1}"], dense - geometry.LINK_RADII[i], atol=1e-5)
+    for name in geometry.SPHERE_COLOURS:
         np.testing.assert_allclose(
-            gaps[name], clearance.box_distance(spheres[name], box) - world.SPHERE_RADII[name])
+            gaps[name], clearance.box_distance(spheres[name], box) - geometry.SPHERE_RADII[name])
     np.testing.assert_allclose(clearance.arm_clearance(spheres, box),
                                np.min(list(gaps.values()), axis=0))
 

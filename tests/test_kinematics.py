@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import sympy
 
-from ivrkit import kinematics, world
+from ivrkit import geometry, kinematics
 
-LIMITS = np.asarray(world.JOINT_LIMITS)
+LIMITS = np.asarray(geometry.JOINT_LIMITS)
 
 
 def random_q(rng, n, margin=0.0):
@@ -80,7 +80,7 @@ def test_joint_jacobians_match_finite_differences_of_joint_positions():
     h = 1e-6
     for q in random_q(rng, 5, margin=2 * h):
         jacobians = kinematics.joint_jacobians(q)
-        for name in world.SPHERE_COLOURS:
+        for name in geometry.SPHERE_COLOURS:
             numeric = np.column_stack([(kinematics.joint_positions(q + h * e)[name]
                                         - kinematics.joint_positions(q - h * e)[name]) / (2 * h)
                                        for e in np.eye(4)])
@@ -94,7 +94,7 @@ def test_joint_positions_keep_the_link_lengths():
     np.testing.assert_allclose(points["yellow"], 0, atol=1e-12)
     np.testing.assert_allclose(points["blue"], np.tile([0, 0, 2.5], (50, 1)), atol=1e-12)
     for (a, b), length in zip((("yellow", "blue"), ("blue", "green"), ("green", "red")),
-                              world.LINK_LENGTHS):
+                              geometry.LINK_LENGTHS):
         np.testing.assert_allclose(np.linalg.norm(points[b] - points[a], axis=1), length)
     np.testing.assert_allclose(points["red"], kinematics.forward_kinematics(q))
 

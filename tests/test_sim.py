@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import trajectories, world
+from ivrkit import geometry, trajectories
 from conftest import random_joints
 
 
@@ -173,7 +173,7 @@ def test_urdf_joint_limits_match_the_world():
         limits = [pybullet.getJointInfo(robot, j, physicsClientId=client)[8:10] for j in range(4)]
     finally:
         pybullet.disconnect(client)
-    np.testing.assert_allclose(limits, world.JOINT_LIMITS)
+    np.testing.assert_allclose(limits, geometry.JOINT_LIMITS)
 
 
 def _geometry(path):
@@ -195,7 +195,7 @@ def test_the_black_robot_is_the_coloured_one_in_black(rng):
         np.testing.assert_array_equal(black.truth().joints, coloured.truth().joints)
         for image, masks in zip(black.render(), black.segmentation()):
             arm = np.zeros(image.shape[:2], bool)
-            for part in world.SPHERE_COLOURS + ("link1", "link2", "link3"):
+            for part in geometry.SPHERE_COLOURS + ("link1", "link2", "link3"):
                 arm |= masks[part]
             brightest = int(image[arm].max())
             assert brightest < 25, f"expected the black arm below 25, got {brightest}"

@@ -5,7 +5,7 @@ import argparse
 import numpy as np
 import pytest
 
-from ivrkit import data, templates, world
+from ivrkit import data, geometry, templates
 from ivrkit.__main__ import main
 from ivrkit.vision.matching import template_masks
 
@@ -40,7 +40,7 @@ def test_templates_show_the_objects_centred():
     assert np.ptp(sphere_rows) == pytest.approx(np.ptp(sphere_columns), abs=1)
     box_rows, box_columns = np.nonzero(masks["box"])
     assert np.ptp(box_rows) > 1.4 * np.ptp(box_columns)
-    expected = 2 * world.TARGET_RADIUS * 476.7 / 17.5
+    expected = 2 * geometry.TARGET_RADIUS * 476.7 / 17.5
     assert np.ptp(sphere_columns) + 1 == pytest.approx(expected, abs=1.5)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ivrkit import trajectories, world
+from ivrkit import geometry, trajectories
 
 
 @pytest.mark.parametrize("function, width", [
@@ -47,8 +47,8 @@ def test_random_sinusoids_are_seeded_start_at_rest_and_stay_within_the_limits():
         q = trajectories.random_sinusoids(seed)(t)
         np.testing.assert_array_equal(q, trajectories.random_sinusoids(seed)(t))
         np.testing.assert_array_equal(q[0], 0)
-        assert np.all(np.abs(q) <= world.JOINT_LIMITS[:, 1] + 1e-12)
-        reach = np.abs(q).max(axis=0) / world.JOINT_LIMITS[:, 1]
+        assert np.all(np.abs(q) <= geometry.JOINT_LIMITS[:, 1] + 1e-12)
+        reach = np.abs(q).max(axis=0) / geometry.JOINT_LIMITS[:, 1]
         assert reach.min() > 0.45, f"seed {seed}: expected every joint to move, got {reach}"
         assert not trajectories.random_sinusoids(seed, joint1=False)(t)[:, 0].any()
     one, two = trajectories.random_sinusoids(1)(t), trajectories.random_sinusoids(2)(t)

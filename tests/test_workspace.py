@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from ivrkit import kinematics, workspace, world
+from ivrkit import geometry, kinematics, workspace
 
-LIMITS = np.asarray(world.JOINT_LIMITS)
+LIMITS = np.asarray(geometry.JOINT_LIMITS)
 
 
 def random_q(rng, n, margin=0.0):

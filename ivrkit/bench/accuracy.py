@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ivrkit import kinematics, recorder, vision, world
+from ivrkit import geometry, kinematics, recorder, vision
 from ivrkit.bench.results import Row, Section
 from ivrkit.control import follow_target
 from ivrkit.sim import Sim
@@ -90,7 +90,7 @@ def vision_estimates(images, cameras, previous=None):
     array([0., 0., 0.])
     """
     seen = vision.observe(images, cameras, previous=previous)
-    estimates = {f"sphere_{colour}": seen.spheres.get(colour) for colour in world.SPHERE_COLOURS}
+    estimates = {f"sphere_{colour}": seen.spheres.get(colour) for colour in geometry.SPHERE_COLOURS}
     estimates.update(joints=seen.joints, target=seen.target)
     return estimates
 
@@ -138,7 +138,7 @@ def _vision_section(key, title, recording):
     observed, n = recording.observed, len(recording.t)
     sphere_errors = np.concatenate([
         np.linalg.norm(_vectors(observed[f"sphere_{c}"], n) - recording.spheres[c], axis=1)
-        for c in world.SPHERE_COLOURS])
+        for c in geometry.SPHERE_COLOURS])
     located = np.isfinite(sphere_errors)
     red = sphere_errors[-n:][located[-n:]]
     joint_error = _vectors(observed["joints"], n) - recording.joints[:, 1:]

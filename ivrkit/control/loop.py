@@ -39,14 +39,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import kinematics, trajectories, vision, world
+from ivrkit import geometry, kinematics, trajectories, vision
 from ivrkit.checks import check_choice, check_int, check_number, check_q
 from ivrkit.clearance import arm_clearance, part_clearances
 from ivrkit.control import estimates, nullspace, stages
 from ivrkit.progress import progress_bar
 from ivrkit.workspace import workspace_distance
 
-_LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
+_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
 
 #: Default keep-out distance (m) between the end effector's centre and the box's surface when
 #: avoiding the box. The target passes 1.54 m from the box's surface, so a red sphere (r 0.3)
@@ -241,7 +241,7 @@ class Run:
         >>> bool(np.allclose(np.min(list(gaps.values()), axis=0), example_run().clearance))
         True
         """
-        return part_clearances(dict(zip(world.SPHERE_COLOURS, self.spheres.transpose(1, 0, 2))),
+        return part_clearances(dict(zip(geometry.SPHERE_COLOURS, self.spheres.transpose(1, 0, 2))),
                                self.box)
 
     def rms_tracking_error(self, after=3.0):
@@ -384,7 +384,7 @@ def _run(sim, seconds, config, progress, observe, controller, labels):
         rows.append((t, q.copy(), truth.end_effector, x_e, truth.target,
                      np.full(3, np.nan) if x_t is None else x_t, truth.box,
                      np.full(3, np.nan) if box is None else box,
-                     np.array([truth.spheres[name] for name in world.SPHERE_COLOURS]),
+                     np.array([truth.spheres[name] for name in geometry.SPHERE_COLOURS]),
                      truth.joints, seen))
         if x_t is None:  # nothing to follow yet: hold still
             qdot = np.zeros(4)
@@ -401,7 +401,7 @@ def _run(sim, seconds, config, progress, observe, controller, labels):
     names = ("t", "q", "end_effector", "end_effector_estimate", "target", "target_estimate",
              "box", "box_estimate", "spheres", "joints", "end_effector_seen")
     columns = {name: np.array(column) for name, column in zip(names, zip(*rows))}
-    spheres = dict(zip(world.SPHERE_COLOURS, columns["spheres"].transpose(1, 0, 2)))
+    spheres = dict(zip(geometry.SPHERE_COLOURS, columns["spheres"].transpose(1, 0, 2)))
     clearance = arm_clearance(spheres, columns["box"])
     return Run(**columns, clearance=clearance, config=config, stages=labels)
 
@@ -428,10 +428,10 @@ def example_run(n=30):
     t = np.linspace(0.0, 29.0, n)
     q = np.column_stack([0.2 * np.sin(t / 5), 0.4 * np.sin(t / 7), 0.5 * np.sin(t / 9),
                          np.full(n, -1.0)])
-    spheres = np.stack([kinematics.joint_positions(q)[name] for name in world.SPHERE_COLOURS],
+    spheres = np.stack([kinematics.joint_positions(q)[name] for name in geometry.SPHERE_COLOURS],
                        axis=1)
     target, box = trajectories.target_position(t), trajectories.box_position(t)
-    clearance = arm_clearance(dict(zip(world.SPHERE_COLOURS, spheres.transpose(1, 0, 2))), box)
+    clearance = arm_clearance(dict(zip(geometry.SPHERE_COLOURS, spheres.transpose(1, 0, 2))), box)
     return Run(t=t, q=q, end_effector=spheres[:, 3], end_effector_estimate=spheres[:, 3],
                target=target, target_estimate=target, box=box, box_estimate=box,
                clearance=clearance, spheres=spheres, joints=q, end_effector_seen=np.ones(n, bool),

@@ -16,7 +16,7 @@ box is the primary task's business; only the *rest* of the arm can move in the n
 :math:`\\dot q_0` here climbs the distance between the box and points spread along links 2 and 3
 (:func:`avoidance_velocity`).
 
-The box is an upright ``ivrkit.world.BOX_SIZE`` cuboid; its centre ``b`` comes from vision.
+The box is an upright ``ivrkit.geometry.BOX_SIZE`` cuboid; its centre ``b`` comes from vision.
 Positions in metres, world frame; angles in radians.
 
 >>> qdot0 = avoidance_velocity([0.0, 0.3, 0.0, 0.0], [0.0, -3.0, 6.0])

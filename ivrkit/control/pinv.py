@@ -18,10 +18,10 @@ array([[1.  , 0.  , 0.  ],
 
 import numpy as np
 
-from ivrkit import kinematics, world
+from ivrkit import geometry, kinematics
 from ivrkit.checks import check_array, check_number, check_q
 
-_LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
+_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
 
 
 def damped_pinv(J, damping):

@@ -21,7 +21,7 @@ in the form the stages take (``dict colour -> (3,) or None``).
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 
 
 def joint_angle_observer(locate_spheres, joint_angles):
@@ -67,7 +67,7 @@ def joint_angle_observer(locate_spheres, joint_angles):
         spheres = locate_spheres(images, cameras)
         estimate = _three_numbers(joint_angles(spheres, previous=previous))
         previous = estimate if estimate is not None and np.all(np.isfinite(estimate)) else None
-        located = {colour: _position(spheres, colour) for colour in world.SPHERE_COLOURS}
+        located = {colour: _position(spheres, colour) for colour in geometry.SPHERE_COLOURS}
         return {"joints": estimate, **located}
 
     return observe
@@ -112,17 +112,17 @@ def located_spheres(recording):
         If the recording holds no sphere positions.
 
     >>> from types import SimpleNamespace
-    >>> recording = SimpleNamespace(observed={c: np.zeros((2, 3)) for c in world.SPHERE_COLOURS})
+    >>> recording = SimpleNamespace(observed={c: np.zeros((2, 3)) for c in geometry.SPHERE_COLOURS})
     >>> recording.observed["red"][1] = np.nan
     >>> [spheres["red"] for spheres in located_spheres(recording)]
     [array([0., 0., 0.]), None]
     """
-    missing = [c for c in world.SPHERE_COLOURS if c not in recording.observed]
+    missing = [c for c in geometry.SPHERE_COLOURS if c not in recording.observed]
     if missing:
         raise ValueError(f"recording.observed must hold the sphere positions "
-                         f"{world.SPHERE_COLOURS}, got no {missing}")
-    ticks = len(recording.observed[world.SPHERE_COLOURS[0]])
+                         f"{geometry.SPHERE_COLOURS}, got no {missing}")
+    ticks = len(recording.observed[geometry.SPHERE_COLOURS[0]])
     return [{colour: None if np.isnan(recording.observed[colour][tick]).any()
-             else recording.observed[colour][tick].copy() for colour in world.SPHERE_COLOURS}
+             else recording.observed[colour][tick].copy() for colour in geometry.SPHERE_COLOURS}
             for tick in range(ticks)]
 

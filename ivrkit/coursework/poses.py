@@ -13,7 +13,7 @@ such a pose from the geometry (the camera model and the arm's chain, never the r
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_array
 from ivrkit.vision import arm_points
 
@@ -50,7 +50,7 @@ def arm_spheres(q, *, noise=0.0, rng=None):
                              f"and no rng")
         green = green + rng.normal(scale=noise, size=3)
         red = red + rng.normal(scale=noise, size=3)
-    return {"yellow": np.zeros(3), "blue": np.array([0.0, 0.0, world.LINK_LENGTHS[0]]),
+    return {"yellow": np.zeros(3), "blue": np.array([0.0, 0.0, geometry.LINK_LENGTHS[0]]),
             "green": green, "red": red}
 
 
@@ -83,5 +83,5 @@ def hiding_q4(q2, q3, camera, *, steps=1001):
     for q4 in candidates:
         green, red = arm_points(np.array([q2, q3, q4]))
         ray = (green - position) / np.linalg.norm(green - position)
-        misalignment.append(np.arccos(np.clip(ray @ (red - green) / world.LINK_LENGTHS[2], -1, 1)))
+        misalignment.append(np.arccos(np.clip(ray @ (red - green) / geometry.LINK_LENGTHS[2], -1, 1)))
     return float(candidates[int(np.argmin(misalignment))])

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import kinematics, trajectories, world
+from ivrkit import geometry, kinematics, trajectories
 from ivrkit.checks import check_array, check_choice, check_int, check_points
 from ivrkit.sim import LIGHTING_MODES, Sim
 
@@ -41,17 +41,17 @@ PARTS = ("link2", "link3", "green", "red")
 
 # Each part as a segment between two sphere centres (a sphere: a segment of length 0) and
 # its radius, m.
-_SEGMENTS = {"link2": ("blue", "green", world.LINK_RADII[1]),
-             "link3": ("green", "red", world.LINK_RADII[2]),
-             "green": ("green", "green", world.SPHERE_RADII["green"]),
-             "red": ("red", "red", world.SPHERE_RADII["red"])}
+_SEGMENTS = {"link2": ("blue", "green", geometry.LINK_RADII[1]),
+             "link3": ("green", "red", geometry.LINK_RADII[2]),
+             "green": ("green", "green", geometry.SPHERE_RADII["green"]),
+             "red": ("red", "red", geometry.SPHERE_RADII["red"])}
 
 # The box's eight corners relative to its centre, m.
 _CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
-                    ) * np.asarray(world.BOX_SIZE) / 2
+                    ) * np.asarray(geometry.BOX_SIZE) / 2
 
 
-def disc_radius(centre, camera, radius=world.TARGET_RADIUS):
+def disc_radius(centre, camera, radius=geometry.TARGET_RADIUS):
     """Radius in pixels of the disc that a sphere makes in a camera's image.
 
     A sphere of radius :math:`r` at distance :math:`D` from the centre of projection fills a
@@ -96,7 +96,7 @@ def _reach(q, target, camera, part):
     depth = camera.to_camera(nearest)[:, 2]
     part_radius = camera.focal_length * radius / depth
     disc = disc_radius(np.broadcast_to(target, a.shape), camera)
-    in_front = depth + radius < camera.to_camera(target)[..., 2] - world.TARGET_RADIUS
+    in_front = depth + radius < camera.to_camera(target)[..., 2] - geometry.TARGET_RADIUS
     return np.where(in_front, (disc + part_radius - gap) / disc, -np.inf)
 
 
@@ -185,7 +185,7 @@ def covering_joints(target, camera, rng, *, part="link3", reach=(0.5, 2.0), trie
     """
     target = check_array("target", target, (3,))
     part = _check_part(part)
-    limits = world.JOINT_LIMITS
+    limits = geometry.JOINT_LIMITS
     q = rng.uniform(limits[:, 0], limits[:, 1], size=(int(tries), 4))
     depth = _reach(q, target, camera, part)
     good = q[(depth >= reach[0]) & (depth <= reach[1])]
@@ -254,7 +254,7 @@ def touching_times(camera, *, within=1.0, step=0.05, period=30.0):
     return t[gap <= within]
 
 
-def seen_fraction(mask, centre, camera, radius=world.TARGET_RADIUS):
+def seen_fraction(mask, centre, camera, radius=geometry.TARGET_RADIUS):
     """How much of a sphere's disc a render shows: its segmentation pixels over the disc's area.
 
     Parameters
@@ -332,7 +332,7 @@ def hard_scenes(rng, *, touching=3, covered=6, clear=3, lighting="varying", imag
     counts = [check_int(name, n, low=0) for name, n in
               (("touching", touching), ("covered", covered), ("clear", clear))]
     check_choice("lighting", lighting, LIGHTING_MODES)
-    limits = world.JOINT_LIMITS
+    limits = geometry.JOINT_LIMITS
     with Sim(image_size=image_size, lighting=lighting) as sim:
         cameras = sim.cameras
         times = touching_times(cameras[1])

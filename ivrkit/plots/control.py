@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.clearance import part_clearances
 from ivrkit.control import example_run  # noqa: F401 (the examples below draw it)
 from ivrkit.plots.series import plot_xyz, rqt_plot
@@ -187,7 +187,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
     for colour, (label, run) in zip(colours, runs.items()):
         ax.plot(run.t, run.clearance, color=colour, lw=1.6,
                 label=f"{label}: whole arm (min {run.clearance.min():.2f} m)")
-        spheres = dict(zip(world.SPHERE_COLOURS, run.spheres.transpose(1, 0, 2)))
+        spheres = dict(zip(geometry.SPHERE_COLOURS, run.spheres.transpose(1, 0, 2)))
         gaps = part_clearances(spheres, run.box)
         for style, part in zip((":", "-.", "--"), parts):
             ax.plot(run.t, gaps[part], color=colour, lw=1.0, ls=style, label=f"{label}: {part}")
@@ -201,7 +201,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
 
 
 def _box_edges(centre):
-    half = np.asarray(world.BOX_SIZE) / 2
+    half = np.asarray(geometry.BOX_SIZE) / 2
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     pairs = [(i, j) for i in range(8) for j in range(i + 1, 8)
              if np.sum(corners[i] != corners[j]) == 1]

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.plots.series import CAMERA_TITLES, plot_joints, rqt_plot
 
 #: Marker colours for the parts, in matplotlib's names.
@@ -256,7 +256,7 @@ def show_templates(templates, *, axes=None):
     return list(axes)
 
 
-def error_table_html(errors, *, caption=None, colours=world.SPHERE_COLOURS):
+def error_table_html(errors, *, caption=None, colours=geometry.SPHERE_COLOURS):
     """An HTML table of error statistics per method and sphere: median, 95th percentile, max.
 
     Parameters

@@ -48,7 +48,7 @@ and the q4 that goes with its own q2, and keeps the best fit. Where the spheres 
 fits apart (q3 = ±π/2 with q4 = 0 leaves q2 free) any of them is right, and the one that
 continues ``previous`` is kept.
 
-Conventions: world frame, metres; angles in radians within ``ivrkit.world.JOINT_LIMITS``.
+Conventions: world frame, metres; angles in radians within ``ivrkit.geometry.JOINT_LIMITS``.
 
 >>> import numpy as np
 >>> spheres = {"yellow": np.zeros(3), "blue": np.array([0, 0, 2.5]),
@@ -59,7 +59,7 @@ array([0.    , 0.    , 1.5708])
 
 import numpy as np
 
-from ivrkit import kinematics, world
+from ivrkit import geometry, kinematics
 from ivrkit.checks import check_array, check_choice, check_points
 
 METHODS = ("least_squares", "closed_form")
@@ -72,9 +72,9 @@ CONTINUITY_TOLERANCE = 1e-6
 ITERATIONS = 12
 STEP_TOLERANCE = 1e-5
 
-_LIMITS = world.JOINT_LIMITS[1:]
+_LIMITS = geometry.JOINT_LIMITS[1:]
 _LOW, _HIGH = _LIMITS[:, 0], _LIMITS[:, 1]
-_BLUE = np.array([0.0, 0.0, world.LINK_LENGTHS[0]])
+_BLUE = np.array([0.0, 0.0, geometry.LINK_LENGTHS[0]])
 
 
 def _check_spheres(spheres):
@@ -83,10 +83,10 @@ def _check_spheres(spheres):
                         f"got {type(spheres).__name__}")
     checked = {}
     for colour, position in spheres.items():
-        check_choice("spheres key", colour, world.SPHERE_COLOURS)
+        check_choice("spheres key", colour, geometry.SPHERE_COLOURS)
         checked[colour] = None if position is None else check_array(
             f"spheres[{colour!r}]", position, (3,))
-    return {colour: checked.get(colour) for colour in world.SPHERE_COLOURS}
+    return {colour: checked.get(colour) for colour in geometry.SPHERE_COLOURS}
 
 
 def arm_points(q):

@@ -39,7 +39,7 @@ array([ 0.5, -0.4,  0.9])
 import cv2
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_array, check_number
 from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION
 from ivrkit.vision.reconstruction import _check_cameras, _check_images, _intersect_rays
@@ -58,10 +58,10 @@ LENGTH_SCALE = 0.03
 RADIUS_SCALE = 0.05
 
 #: The spheres' known places in the world: joint 1 turns about the line through both.
-FIXED = {"yellow": np.zeros(3), "blue": np.array([0.0, 0.0, world.LINK_LENGTHS[0]])}
+FIXED = {"yellow": np.zeros(3), "blue": np.array([0.0, 0.0, geometry.LINK_LENGTHS[0]])}
 
 #: Red is at least this far from blue, m: :math:`\\sqrt{3.5^2 + 3^2}` with |q4| <= π/2.
-RED_FROM_BLUE = float(np.hypot(world.LINK_LENGTHS[1], world.LINK_LENGTHS[2]))
+RED_FROM_BLUE = float(np.hypot(geometry.LINK_LENGTHS[1], geometry.LINK_LENGTHS[2]))
 
 # How far a sphere is expected to have moved since the last tick, m (it only breaks ties).
 _PREVIOUS_SCALE = 0.5
@@ -140,14 +140,14 @@ def locate_black_spheres(images, cameras, *, previous=None, joint1=0.0):
 
 def _check_previous(previous):
     if previous is None:
-        return dict.fromkeys(world.SPHERE_COLOURS)
+        return dict.fromkeys(geometry.SPHERE_COLOURS)
     if not isinstance(previous, dict):
         raise TypeError(f"previous must be a dict colour -> (3,) position or None, "
                         f"got {type(previous).__name__}")
-    checked = dict.fromkeys(world.SPHERE_COLOURS)
+    checked = dict.fromkeys(geometry.SPHERE_COLOURS)
     for colour, position in previous.items():
-        if colour not in world.SPHERE_COLOURS:
-            raise ValueError(f"previous key must be one of {world.SPHERE_COLOURS!r}, "
+        if colour not in geometry.SPHERE_COLOURS:
+            raise ValueError(f"previous key must be one of {geometry.SPHERE_COLOURS!r}, "
                              f"got {colour!r}")
         checked[colour] = None if position is None else check_array(
             f"previous[{colour!r}]", position, (3,))
@@ -196,7 +196,7 @@ class _Candidates:
         camera, image = self.cameras[k], self.images[k]
         uv = camera.project(point)
         depth = camera.to_camera(point)[2]
-        radius = world.SPHERE_RADII[colour]
+        radius = geometry.SPHERE_RADII[colour]
         if not np.all(np.isfinite(uv)) or depth <= radius:
             return 0.0
         rho = max(camera.focal_length * radius / depth - 1.0, 1.0)
@@ -216,7 +216,7 @@ def _locate(found, cameras, previous, joint1):
         located[colour] = _best_pair(candidates, colour, lambda p, c=colour: np.linalg.norm(
             p - FIXED[c], axis=-1), previous[colour])
     blue = FIXED["blue"] if located["blue"] is None else located["blue"]
-    length2, length3 = world.LINK_LENGTHS[1:]
+    length2, length3 = geometry.LINK_LENGTHS[1:]
     located["green"] = _best_pair(candidates, "green", lambda p: np.linalg.norm(
         p - blue, axis=-1) - length2, previous["green"])
     green = located["green"]
@@ -244,7 +244,7 @@ def _locate(found, cameras, previous, joint1):
     if red is None and located["green"] is not None:
         located["red"] = _on_one_ray(candidates, "red", located["green"], length3, red_misfit,
                                      previous["red"])
-    return {colour: located[colour] for colour in world.SPHERE_COLOURS}
+    return {colour: located[colour] for colour in geometry.SPHERE_COLOURS}
 
 
 def _off_plane(link2, link3, joint1):
@@ -258,14 +258,14 @@ def _off_plane(link2, link3, joint1):
 def _score(misfits, radii, colour, points, previous):
     """Scores of candidate places: the chain's misfits, the radius, the distance moved."""
     score = sum((np.asarray(m) / LENGTH_SCALE) ** 2 for m in misfits)
-    score = score + ((radii - world.SPHERE_RADII[colour]) / RADIUS_SCALE) ** 2
+    score = score + ((radii - geometry.SPHERE_RADII[colour]) / RADIUS_SCALE) ** 2
     if previous is not None:
         score = score + (np.linalg.norm(points - previous, axis=-1) / _PREVIOUS_SCALE) ** 2
     return score
 
 
 def _acceptable(misfits, radii, colour):
-    ok = np.abs(radii - world.SPHERE_RADII[colour]) <= RADIUS_TOLERANCE
+    ok = np.abs(radii - geometry.SPHERE_RADII[colour]) <= RADIUS_TOLERANCE
     for misfit in misfits:
         ok &= np.abs(misfit) <= LENGTH_TOLERANCE
     return ok

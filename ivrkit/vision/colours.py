@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_choice, check_image
 
 #: Hue bands ``(low, high)`` inclusive, OpenCV hue units (degrees / 2, 0–179); red wraps around.
@@ -51,7 +51,7 @@ HUE_BANDS = {
 }
 
 #: The colours :func:`colour_mask` knows: the four joint spheres, then the target's and box's.
-COLOURS = world.SPHERE_COLOURS + ("orange",)
+COLOURS = geometry.SPHERE_COLOURS + ("orange",)
 
 #: A pixel needs at least this saturation and value (0–255) to count as coloured.
 MIN_SATURATION = 100

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_choice, check_image, check_number
 from ivrkit.vision.colours import _BACKGROUND, COLOURS, _classify
 
@@ -325,7 +325,7 @@ def find_spheres(image, *, radii=None):
 def _check_radii(radii):
     radii = {} if radii is None else dict(radii)
     for colour, radius in radii.items():
-        check_choice("radii key", colour, world.SPHERE_COLOURS)
+        check_choice("radii key", colour, geometry.SPHERE_COLOURS)
         if radius is not None:
             radii[colour] = check_number(f"radii[{colour!r}]", radius, low=0, low_open=True)
     return radii
@@ -334,7 +334,7 @@ def _check_radii(radii):
 def _find_spheres(labelled, radii):
     """Centres and occlusion flags of the spheres in a labelled image."""
     centres, occluded = {}, {}
-    for colour in world.SPHERE_COLOURS:
+    for colour in geometry.SPHERE_COLOURS:
         found = blob(labelled, colour)
         if found is None:
             centres[colour], occluded[colour] = None, False

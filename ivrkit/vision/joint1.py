@@ -51,7 +51,7 @@ of stopping, and the branch is kept after them. What is left is the prediction's
 those passages: q1 and q3 are off by up to ~0.1 rad in option 4.1's motion (at t ≈ 7 s and
 20–21 s, where q4 ≈ 0 runs into q2 ≈ -π/2), against ~0.005 rad elsewhere.
 
-Conventions: world frame, metres; angles radians within ``ivrkit.world.JOINT_LIMITS``.
+Conventions: world frame, metres; angles radians within ``ivrkit.geometry.JOINT_LIMITS``.
 
 >>> from ivrkit import kinematics
 >>> q = np.array([2.0, 0.3, -0.5, 0.8])
@@ -64,7 +64,7 @@ array([-1.142, -0.3  ,  0.5  , -0.8  ])
 
 import numpy as np
 
-from ivrkit import kinematics, world
+from ivrkit import geometry, kinematics
 from ivrkit.checks import check_array, check_choice, check_number, check_q
 
 #: Weight λ of the pull towards the previous estimate, m² per rad².
@@ -81,8 +81,8 @@ VELOCITY_GAIN = 0.3
 #: Gauss–Newton steps per fit.
 ITERATIONS = 6
 
-_LIMITS = np.asarray(world.JOINT_LIMITS, dtype=float)
-_BLUE = np.array([0.0, 0.0, world.LINK_LENGTHS[0]])
+_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+_BLUE = np.array([0.0, 0.0, geometry.LINK_LENGTHS[0]])
 _FITTED = ("green", "red")
 
 
@@ -382,9 +382,9 @@ def _check_spheres(spheres, name="spheres"):
     if not isinstance(spheres, dict):
         raise TypeError(f"{name} must be a dict colour -> (3,) position or None, "
                         f"got {type(spheres).__name__}")
-    checked = dict.fromkeys(world.SPHERE_COLOURS)
+    checked = dict.fromkeys(geometry.SPHERE_COLOURS)
     for colour, position in spheres.items():
-        check_choice(f"{name} key", colour, world.SPHERE_COLOURS)
+        check_choice(f"{name} key", colour, geometry.SPHERE_COLOURS)
         checked[colour] = None if position is None else check_array(
             f"{name}[{colour!r}]", position, (3,))
     return checked

@@ -34,7 +34,7 @@ array([ 1., -2.,  6.])
 
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.camera import Camera
 from ivrkit.checks import check_array, check_image, check_number
 from ivrkit.vision.colours import _BACKGROUND, _classify
@@ -42,10 +42,10 @@ from ivrkit.vision.detection import _find_spheres, _sphere_circle, blob
 
 #: For each sphere, the sphere it hangs from and the link length between their centres, m.
 #: Used to place a sphere that only one camera sees.
-PARENTS = {"yellow": ("blue", world.LINK_LENGTHS[0]),
-           "blue": ("yellow", world.LINK_LENGTHS[0]),
-           "green": ("blue", world.LINK_LENGTHS[1]),
-           "red": ("green", world.LINK_LENGTHS[2])}
+PARENTS = {"yellow": ("blue", geometry.LINK_LENGTHS[0]),
+           "blue": ("yellow", geometry.LINK_LENGTHS[0]),
+           "green": ("blue", geometry.LINK_LENGTHS[1]),
+           "red": ("green", geometry.LINK_LENGTHS[2])}
 
 #: A partly hidden disc showing fewer pixels than this fraction of its full area is fitted with
 #: the radius that its first 3-D estimate predicts (its silhouette alone is too short an arc).
@@ -232,7 +232,7 @@ def naive_scale(uv_yellow, uv_blue):
                               - check_array("uv_yellow", uv_yellow, (2,)))
     if distance == 0:
         raise ValueError("uv_yellow and uv_blue must differ, got the same pixel for both")
-    return world.LINK_LENGTHS[0] / float(distance)
+    return geometry.LINK_LENGTHS[0] / float(distance)
 
 
 def locate_spheres_naive(images):
@@ -260,10 +260,10 @@ def locate_spheres_naive(images):
     labelled_images = [_classify(image) for image in _check_images(images)]
     centres = [_find_spheres(labelled, {})[0] for labelled in labelled_images]
     if any(c[name] is None for c in centres for name in ("yellow", "blue")):
-        return dict.fromkeys(world.SPHERE_COLOURS)
+        return dict.fromkeys(geometry.SPHERE_COLOURS)
     scale = np.mean([naive_scale(c["yellow"], c["blue"]) for c in centres])
     result = {}
-    for colour in world.SPHERE_COLOURS:
+    for colour in geometry.SPHERE_COLOURS:
         uv1, uv2 = centres[0][colour], centres[1][colour]
         result[colour] = None if uv1 is None or uv2 is None else naive_reconstruction(
             uv1, uv2, origin1=centres[0]["yellow"], origin2=centres[1]["yellow"],
@@ -325,7 +325,7 @@ def locate_spheres(images, cameras):
 
 def _locate_spheres(labelled_images, cameras):
     """Sphere positions and, per camera, their pixel centres for labelled images."""
-    blobs = [{colour: blob(labelled, colour) for colour in world.SPHERE_COLOURS}
+    blobs = [{colour: blob(labelled, colour) for colour in geometry.SPHERE_COLOURS}
              for labelled in labelled_images]
     circles = [{colour: None if b is None else _sphere_circle(b, None)
                 for colour, b in camera_blobs.items()} for camera_blobs in blobs]
@@ -333,7 +333,7 @@ def _locate_spheres(labelled_images, cameras):
           for camera in circles]
     located = {}
     # From the base out, so that a sphere's parent is placed before it.
-    for colour in world.SPHERE_COLOURS:
+    for colour in geometry.SPHERE_COLOURS:
         parent, length = PARENTS[colour]
         anchor = located.get(parent)
         seen = [k for k in (0, 1) if uv[k][colour] is not None]
@@ -346,7 +346,7 @@ def _locate_spheres(labelled_images, cameras):
             located[colour] = None
             continue
         point = _triangulate_pair(uv, colour, cameras)
-        radius = [_disc_radius(camera, point, world.SPHERE_RADII[colour]) for camera in cameras]
+        radius = [_disc_radius(camera, point, geometry.SPHERE_RADII[colour]) for camera in cameras]
         shown = [len(blobs[k][colour].pixels) / (np.pi * radius[k] ** 2) for k in (0, 1)]
         worst = int(np.argmin(shown))
         if shown[worst] < BARELY_SEEN and shown[1 - worst] > 0.5 and anchor is not None:
@@ -448,7 +448,7 @@ def _hidden_on_ray(camera, uv, anchor, length, other_labelled, other_camera, col
 def _hidden_fraction(labelled, camera, point, colour):
     """Fraction of the disc where ``colour``'s sphere at ``point`` would appear that shows
     something else."""
-    radius = world.SPHERE_RADII[colour]
+    radius = geometry.SPHERE_RADII[colour]
     uv = camera.project(point)
     depth = camera.to_camera(point)[2]
     if not np.all(np.isfinite(uv)) or depth <= radius:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.checks import check_image
 from ivrkit.vision.colours import _classify
 from ivrkit.vision.detection import _sphere_circle, blob
@@ -188,7 +188,7 @@ def _locate_target(detections, cameras):
     if len(seen) == 1:
         camera, found = cameras[seen[0]], detections[seen[0]]
         origin, direction = _ray(camera, found.target)
-        distance = world.TARGET_RADIUS / np.sin(np.arctan(found.target_radius
+        distance = geometry.TARGET_RADIUS / np.sin(np.arctan(found.target_radius
                                                           / camera.focal_length))
         return origin[0] + distance * direction[0]
     return None

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from ivrkit import bench, world
+from ivrkit import bench, geometry
 from ivrkit.bench import accuracy as bench_accuracy
 from ivrkit.bench import cli as bench_cli
 
@@ -40,7 +40,7 @@ FK_DISTANCE_BOUND = 0.1
 
 #: Tracking error above the unreachable-workspace floor, RMS, m: the end effector's radius. A
 #: controller with a wrong Jacobian or gain sign drifts off by metres.
-TRACKING_ABOVE_FLOOR_BOUND = world.SPHERE_RADII["red"]
+TRACKING_ABOVE_FLOOR_BOUND = geometry.SPHERE_RADII["red"]
 
 #: Share of ticks in which vision lost a sphere, the joint estimate or the target, %: under fixed
 #: lighting it sees all of them every tick; a broken colour band loses one every tick.

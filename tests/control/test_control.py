@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import clearance, control, kinematics, world
+from ivrkit import clearance, control, geometry, kinematics
 from ivrkit.control import estimates
 
-LIMITS = np.asarray(world.JOINT_LIMITS)
+LIMITS = np.asarray(geometry.JOINT_LIMITS)
 
 
 def random_q(rng, n=1, margin=0.05):

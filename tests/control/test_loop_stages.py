@@ -70,7 +70,7 @@ def test_pinv_controller_defaults_are_control_configs():
 
 def test_pinv_controller_is_the_control_law():
     rng = np.random.default_rng(12)
-    limits = np.asarray(ivrkit.world.JOINT_LIMITS)
+    limits = np.asarray(ivrkit.geometry.JOINT_LIMITS)
     for _ in range(10):
         q = rng.uniform(limits[:, 0] + 0.2, limits[:, 1] - 0.2)
         x_e, goal, target = rng.normal(size=(3, 3))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import world
+from ivrkit import geometry
 from ivrkit.coursework.poses import arm_spheres, hiding_q4
 from ivrkit.coursework.scenes import seen_fraction
 
@@ -25,7 +25,7 @@ def test_arm_spheres_are_where_the_simulator_puts_them():
 
 def test_hiding_q4_hides_the_red_sphere_from_camera_2_only():
     rng = np.random.default_rng(42)
-    radius = world.SPHERE_RADII["red"]
+    radius = geometry.SPHERE_RADII["red"]
     with ivrkit.Sim(image_size=400) as sim:
         for _ in range(3):
             q2, q3 = rng.uniform(-0.9, -0.1), rng.uniform(-0.06, 0.06)

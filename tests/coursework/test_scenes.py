@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import trajectories, world
+from ivrkit import geometry, trajectories
 from ivrkit.camera import default_cameras
 from ivrkit.coursework import scenes
 
@@ -30,7 +30,7 @@ def test_covering_joints_put_the_part_in_front_of_the_sphere():
         sim.step(t)
         for part, k in (("link3", 1), ("red", 1), ("link2", 0)):
             q = scenes.covering_joints(target, CAMERAS[k], rng, part=part, reach=(1.0, 2.0))
-            limits = world.JOINT_LIMITS
+            limits = geometry.JOINT_LIMITS
             assert np.all((q >= limits[:, 0]) & (q <= limits[:, 1])), f"q {q} leaves the limits"
             assert scenes.covering(q, target, CAMERAS[k], part=part, reach=(1.0, 2.0))
             sim.set_joints(q)
@@ -44,7 +44,7 @@ def test_covering_joints_put_the_part_in_front_of_the_sphere():
 
 def test_cover_depth_of_many_rows_is_each_row_alone():
     rng = np.random.default_rng(3)
-    limits = world.JOINT_LIMITS
+    limits = geometry.JOINT_LIMITS
     q = rng.uniform(limits[:, 0], limits[:, 1], size=(6, 4))
     t = rng.uniform(0, 30, size=6)
     target = trajectories.target_position(t)

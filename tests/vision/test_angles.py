@@ -12,10 +12,10 @@ import itertools
 import numpy as np
 import pytest
 
-from ivrkit import kinematics, vision, world
+from ivrkit import geometry, kinematics, vision
 from ivrkit.trajectories import sinusoidal_joints
 
-LOW, HIGH = world.JOINT_LIMITS[1:, 0], world.JOINT_LIMITS[1:, 1]
+LOW, HIGH = geometry.JOINT_LIMITS[1:, 0], geometry.JOINT_LIMITS[1:, 1]
 HALF_PI = np.pi / 2
 
 #: The bar: no estimate further than this from the truth, radians (any joint).

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import trajectories, vision, world
+from ivrkit import geometry, trajectories, vision
 from ivrkit.camera import default_cameras
 from ivrkit.vision import silhouette
 
@@ -101,7 +101,7 @@ def test_sphere_accuracy_over_random_configurations(configurations):
     errors, unlocated = [], 0
     for images, truth in rows:
         located = vision.locate_black_spheres(images, cameras)
-        for colour in world.SPHERE_COLOURS:
+        for colour in geometry.SPHERE_COLOURS:
             if located[colour] is None:
                 unlocated += 1
             else:
@@ -210,4 +210,4 @@ def test_bad_input_is_refused(call, error, message):
 def test_nothing_dark_finds_nothing():
     assert silhouette.find_black_spheres(_white()).shape == (0, 3)
     located = vision.locate_black_spheres((_white(), _white()), default_cameras(120))
-    assert located == dict.fromkeys(world.SPHERE_COLOURS)
+    assert located == dict.fromkeys(geometry.SPHERE_COLOURS)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import kinematics, trajectories, vision, world
+from ivrkit import geometry, kinematics, trajectories, vision
 from ivrkit.vision import joint1
 
 from conftest import random_joints
@@ -35,7 +35,7 @@ def _bent(rng, n):
 def test_the_mirror_branch_puts_every_sphere_in_the_same_place(rng):
     for q in random_joints(rng, 50):
         mirror = vision.mirror_branch(q)
-        assert world.JOINT_LIMITS[0, 0] <= mirror[0] <= world.JOINT_LIMITS[0, 1]
+        assert geometry.JOINT_LIMITS[0, 0] <= mirror[0] <= geometry.JOINT_LIMITS[0, 1]
         for colour, position in kinematics.joint_positions(mirror).items():
             expected = kinematics.joint_positions(q)[colour]
             assert np.allclose(position, expected, atol=1e-9), (
@@ -61,8 +61,8 @@ def test_exact_spheres_give_the_angles_back_on_the_branch_of_previous(rng):
     for q in _bent(rng, 40):
         spheres = kinematics.joint_positions(q)
         for expected in (q, vision.mirror_branch(q)):
-            previous = np.clip(expected + rng.normal(0, 0.1, 4), world.JOINT_LIMITS[:, 0],
-                               world.JOINT_LIMITS[:, 1])
+            previous = np.clip(expected + rng.normal(0, 0.1, 4), geometry.JOINT_LIMITS[:, 0],
+                               geometry.JOINT_LIMITS[:, 1])
             got = vision.all_joint_angles(spheres, previous=previous)
             # The pull towards `previous` leaves at most lambda / (s^2 + lambda) of its error,
             # with s the spheres' weakest hold on the angles.

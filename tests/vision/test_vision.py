@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import ivrkit
-from ivrkit import kinematics, vision, world
+from ivrkit import geometry, kinematics, vision
 from ivrkit.camera import default_cameras
 from ivrkit.trajectories import sinusoidal_joints
 
@@ -106,7 +106,7 @@ def test_sphere_accuracy_over_random_configurations(configurations):
     errors, unlocated = [], 0
     for images, truth in rows:
         located = vision.locate_spheres(images, cameras)
-        for colour in world.SPHERE_COLOURS:
+        for colour in geometry.SPHERE_COLOURS:
             if located[colour] is None:
                 unlocated += 1
             else:
@@ -149,8 +149,8 @@ def _hidden_behind(cam, behind, front):
     q = np.array(np.meshgrid([0.0], g, [0.0], g, indexing="ij")).reshape(4, -1).T
     points = kinematics.joint_positions(q)
     depth_b, depth_f = (cam.to_camera(points[c])[:, 2] for c in (behind, front))
-    margin = (cam.focal_length * (world.SPHERE_RADII[front] / depth_f
-                                  - world.SPHERE_RADII[behind] / depth_b)
+    margin = (cam.focal_length * (geometry.SPHERE_RADII[front] / depth_f
+                                  - geometry.SPHERE_RADII[behind] / depth_b)
               - np.linalg.norm(cam.project(points[behind]) - cam.project(points[front]), axis=1))
     margin[depth_b < depth_f] = -np.inf
     best = int(np.argmax(margin))
@@ -285,7 +285,7 @@ def test_observe_agrees_with_the_separate_functions(configurations):
     images, _ = rows[1]
     seen = vision.observe(images, cameras)
     spheres = vision.locate_spheres(images, cameras)
-    for colour in world.SPHERE_COLOURS:
+    for colour in geometry.SPHERE_COLOURS:
         assert (seen.spheres[colour] is None) == (spheres[colour] is None)
         if spheres[colour] is not None:
             assert np.allclose(seen.spheres[colour], spheres[colour])

@@ -3,10 +3,10 @@
 Positions are in metres in the world frame (= the robot base frame, origin at the centre of the
 yellow sphere, z up); angles in radians. The URDF files in ``urdf/`` carry the same numbers.
 
->>> from ivrkit import world
->>> world.SPHERE_COLOURS
+>>> from ivrkit import geometry
+>>> geometry.SPHERE_COLOURS
 ('yellow', 'blue', 'green', 'red')
->>> float(sum(world.LINK_LENGTHS))  # the end effector's height at q = 0
+>>> float(sum(geometry.LINK_LENGTHS))  # the end effector's height at q = 0
 9.0
 """
 
