@@ -2,7 +2,7 @@
 
 The data flows through the modules in this order::
 
-    geometry, data, camera, sim (the world, its cameras, the simulation)
+    geometry, data, camera, trajectories, world, sim (the world, its cameras, the simulation)
     -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
     -> vision/ (pixels -> 3-D positions, joint angles, the target)
     -> control/ (the closed loop, null space)
@@ -31,12 +31,13 @@ import importlib
 
 from ivrkit.camera import Camera
 from ivrkit.sim import Sim, SimConfig, Truth
+from ivrkit.world import World
 
-__all__ = ["Camera", "Sim", "SimConfig", "Truth"]
+__all__ = ["Camera", "Sim", "SimConfig", "Truth", "World"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "checks", "geometry", "data", "trajectories", "camera", "sim", "recorder", "progress",
+    "checks", "geometry", "world", "data", "trajectories", "camera", "sim", "recorder", "progress",
     "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
     "coursework", "grading", "bench", "templates",
 }

@@ -96,6 +96,23 @@ def check_int(name, value, *, low=None, high=None):
     return int(value)
 
 
+def check_times(name, t):
+    """Return ``(times, scalar)``: ``t`` as a finite float array of shape () or (n,), and whether
+    it was a scalar.
+
+    >>> check_times("t", 2.5)
+    (array(2.5), True)
+    >>> check_times("t", [[0.0]])
+    Traceback (most recent call last):
+    ...
+    ValueError: t must have shape (n,), got (1, 1)
+    """
+    t = np.asarray(t, dtype=float) if not isinstance(t, (str, bytes)) else t
+    if getattr(t, "ndim", None) == 0:
+        return check_array(name, t, ()), True
+    return check_array(name, t, (None,)), False
+
+
 def check_choice(name, value, options):
     """Return ``value`` if it is one of ``options``.
 

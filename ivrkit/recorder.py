@@ -16,8 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ivrkit import trajectories
-from ivrkit.checks import check_number
+from ivrkit.checks import check_choice, check_number
 from ivrkit.progress import progress_bar
 
 
@@ -63,7 +62,11 @@ class Recording:
                 f"observed={sorted(self.observed)}, {len(self.frames)} frames)")
 
 
-def record_motion(sim, seconds, *, rate=10.0, joints=trajectories.sinusoidal_joints,
+#: The world's joint signals that :func:`record_motion` can drive by name.
+WORLD_SIGNALS = ("sinusoidal_joints", "joint1_moving")
+
+
+def record_motion(sim, seconds, *, rate=10.0, joints="sinusoidal_joints",
                   observe=None, keep_frames=(), progress=True):
     """Drive the arm along a joint trajectory and record truth (and observations) every tick.
 
@@ -74,8 +77,10 @@ def record_motion(sim, seconds, *, rate=10.0, joints=trajectories.sinusoidal_joi
         How long to run, simulated seconds.
     rate : float, Hz
         Ticks per simulated second (the original ran its vision at about 10 Hz).
-    joints : callable t -> (4,) radians, or None
-        The joint targets commanded at the start of each tick; None leaves the command alone.
+    joints : {"sinusoidal_joints", "joint1_moving"}, callable t -> (4,) radians, or None
+        The joint targets commanded at the start of each tick: one of the Sim's world's signals
+        by name (task 2.1's, the default, or option 4.1's), a function of time, or None to
+        leave the command alone.
     observe : callable (images, cameras) -> dict str -> array or None, optional
         Called every tick with the two rendered images; its values are recorded in
         ``Recording.observed``. Without it no image is rendered except those kept.
@@ -95,6 +100,8 @@ def record_motion(sim, seconds, *, rate=10.0, joints=trajectories.sinusoidal_joi
     """
     seconds = check_number("seconds", seconds, low=0, low_open=True)
     rate = check_number("rate", rate, low=0, low_open=True)
+    if isinstance(joints, str):
+        joints = getattr(sim.world, check_choice("joints", joints, WORLD_SIGNALS))
     ticks = max(1, round(seconds * rate))
     keep = set(int(i) for i in keep_frames)
     rows = {"t": [], "command": [], "joints": [], "target": [], "box": []}

@@ -24,10 +24,11 @@ from typing import Literal
 
 import numpy as np
 
-from ivrkit import geometry, trajectories
+from ivrkit import geometry
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
 from ivrkit.data import urdf_path
+from ivrkit.world import World
 
 
 def _import_pybullet():
@@ -76,11 +77,14 @@ class SimConfig:
     image_size : int, pixels
         Width and height of both camera images.
     lighting : {"fixed", "varying"}
-        ``"varying"`` sweeps the ambient light between 0.1 and 0.7 with simulated time
-        (:func:`ivrkit.trajectories.ambient_light`), as the original world did.
+        ``"varying"`` sweeps the ambient light with simulated time (the world's
+        ``ambient_light``: between 0.1 and 0.7 in the original world, as in Gazebo).
     robot : {"coloured", "black"}
         The arm: ``"coloured"`` (yellow, blue, green and red joint spheres) or ``"black"``
         (option 4.3: the same arm with its spheres the links' near-black, see :data:`ROBOTS`).
+    world : ivrkit.World
+        The target's and box's paths and the light's sweep (:class:`ivrkit.world.World`); the
+        default is :meth:`World.original() <ivrkit.world.World.original>`, the report's world.
     physics_hz : int
         Physics steps per simulated second.
     position_gain, velocity_gain : float
@@ -96,6 +100,7 @@ class SimConfig:
     image_size: int = 800
     lighting: Literal["fixed", "varying"] = "fixed"
     robot: Literal["coloured", "black"] = "coloured"
+    world: World = World.original()
     physics_hz: int = 240
     position_gain: float = 0.05
     velocity_gain: float = 1.0
@@ -109,6 +114,8 @@ class SimConfig:
         check_int("image_size", self.image_size, low=16, high=4096)
         check_choice("lighting", self.lighting, LIGHTING_MODES)
         check_choice("robot", self.robot, tuple(ROBOTS))
+        if not isinstance(self.world, World):
+            raise TypeError(f"world must be an ivrkit.World, got {type(self.world).__name__}")
         check_int("physics_hz", self.physics_hz, low=60, high=10000)
         for name in ("position_gain", "velocity_gain", "ambient", "diffuse", "specular"):
             check_number(name, getattr(self, name), low=0)
@@ -164,6 +171,8 @@ class Sim:
     robot : {"coloured", "black"}
         ``"black"`` builds option 4.3's arm, whose joint spheres are as black as its links
         (default ``"coloured"``).
+    world : ivrkit.World or None
+        Whose world: the target's and box's paths and the light (None: ``World.original()``).
     **options
         Further fields of :class:`SimConfig`, keyword only.
 
@@ -187,8 +196,11 @@ class Sim:
     ('black', [15, 15, 15])
     """
 
-    def __init__(self, image_size=800, lighting="fixed", *, robot="coloured", **options):
-        self.config = SimConfig(image_size=image_size, lighting=lighting, robot=robot, **options)
+    def __init__(self, image_size=800, lighting="fixed", *, robot="coloured", world=None,
+                 **options):
+        world = World.original() if world is None else world
+        self.config = SimConfig(image_size=image_size, lighting=lighting, robot=robot,
+                                world=world, **options)
         self.cameras = default_cameras(self.config.image_size)
         self._steps = 0
         self._client = pybullet.connect(pybullet.DIRECT)
@@ -222,6 +234,11 @@ class Sim:
         """Simulated time in seconds."""
         self._check_open()
         return self._steps / self.config.physics_hz
+
+    @property
+    def world(self):
+        """The :class:`ivrkit.World` this Sim runs: the target's and box's paths, the light."""
+        return self.config.world
 
     @property
     def closed(self):
@@ -349,8 +366,8 @@ class Sim:
         return Truth(t=self.t, joints=np.array([s[0] for s in states]),
                      command=self._command.copy(), spheres=spheres,
                      end_effector=spheres["red"].copy(),
-                     target=trajectories.target_position(self.t),
-                     box=trajectories.box_position(self.t))
+                     target=self.world.target_position(self.t),
+                     box=self.world.box_position(self.t))
 
     def close(self):
         """Disconnect the pybullet client. Safe to call twice."""
@@ -374,8 +391,9 @@ class Sim:
     def __repr__(self):
         state = "closed" if self.closed else f"t={self.t:.3f}"
         robot = "" if self.config.robot == "coloured" else f"robot={self.config.robot!r}, "
+        world = "" if self.world.student_id is None else f"world={self.world.name!r}, "
         return (f"Sim(image_size={self.config.image_size}, "
-                f"lighting={self.config.lighting!r}, {robot}{state})")
+                f"lighting={self.config.lighting!r}, {robot}{world}{state})")
 
     # -- inside ----------------------------------------------------------------------------------
 
@@ -393,14 +411,14 @@ class Sim:
 
     def _place_targets(self):
         t = self._steps / self.config.physics_hz
-        for body, position in ((self._target, trajectories.target_position(t)),
-                               (self._box, trajectories.box_position(t))):
+        for body, position in ((self._target, self.world.target_position(t)),
+                               (self._box, self.world.box_position(t))):
             pybullet.resetBasePositionAndOrientation(body, position.tolist(), (0, 0, 0, 1),
                                                      physicsClientId=self._client)
 
     def _ambient(self):
         if self.config.lighting == "varying":
-            return trajectories.ambient_light(self._steps / self.config.physics_hz)
+            return self.world.ambient_light(self._steps / self.config.physics_hz)
         return self.config.ambient
 
     def _on_sphere(self, camera):

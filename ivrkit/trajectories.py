@@ -23,14 +23,7 @@ import functools
 
 import numpy as np
 
-from ivrkit.checks import check_array, check_int, check_q
-
-
-def _times(name, t):
-    t = np.asarray(t, dtype=float) if not isinstance(t, (str, bytes)) else t
-    if getattr(t, "ndim", None) == 0:
-        return check_array(name, t, ()), True
-    return check_array(name, t, (None,)), False
+from ivrkit.checks import check_array, check_int, check_q, check_times
 
 
 def _rows(columns, scalar):
@@ -58,7 +51,7 @@ def sinusoidal_joints(t):
     array([[0.    , 0.    , 0.    , 0.    ],
            [0.    , 1.5708, 1.5173, 1.4512]])
     """
-    t, scalar = _times("t", t)
+    t, scalar = check_times("t", t)
     half_pi = np.pi / 2
     return _rows([np.zeros_like(t), half_pi * np.sin(np.pi * t / 15),
                   half_pi * np.sin(np.pi * t / 18), half_pi * np.sin(np.pi * t / 20)], scalar)
@@ -136,7 +129,7 @@ def sinusoids(t, *, amplitudes, periods, phases=(0.0, 0.0, 0.0, 0.0)):
     if np.any(periods <= 0):
         raise ValueError(f"periods must be positive, got {tuple(periods.tolist())}")
     phases = check_array("phases", phases, (4,))
-    t, scalar = _times("t", t)
+    t, scalar = check_times("t", t)
     return _rows([a * np.sin(2 * np.pi * t / period + phase)
                   for a, period, phase in zip(amplitudes, periods, phases)], scalar)
 
@@ -210,7 +203,7 @@ def target_position(t):
     array([[3. , 0. , 6.5],
            [0.5, 2.5, 7.5]])
     """
-    t, scalar = _times("t", t)
+    t, scalar = check_times("t", t)
     phase = np.pi * t / 15
     return _rows([0.5 + 2.5 * np.cos(phase), 2.5 * np.sin(phase), 6.5 + np.sin(phase)], scalar)
 
@@ -231,7 +224,7 @@ def box_position(t):
     >>> box_position(0.0)
     array([4. , 2.2, 7. ])
     """
-    t, scalar = _times("t", t)
+    t, scalar = check_times("t", t)
     phase = np.pi * t / 15
     return _rows([2 + 2 * np.cos(phase), 2.2 + 1.5 * np.sin(phase), np.full_like(t, 7.0)], scalar)
 
@@ -253,6 +246,6 @@ def ambient_light(t):
     >>> [round(ambient_light(t), 3) for t in (0.0, 2.5, 7.5)]
     [0.4, 0.7, 0.1]
     """
-    t, scalar = _times("t", t)
+    t, scalar = check_times("t", t)
     ambient = 0.4 + 0.3 * np.sin(2 * np.pi * t / 10)
     return float(ambient) if scalar else ambient
