@@ -20,7 +20,8 @@ Conventions, used everywhere in the kit:
 - point sets are ``(n, 3)`` arrays, one point a row.
 
 Submodules are imported on first use, so ``import ivrkit`` stays light: it never imports
-matplotlib, ipywidgets or Jupyter.
+matplotlib, ipywidgets or Jupyter, and not even pybullet until ``ivrkit.Sim`` is first used (so
+that ``python -m ivrkit doctor`` can say what is wrong when pybullet is missing).
 
 >>> import ivrkit
 >>> ivrkit.geometry.LINK_LENGTHS
@@ -30,7 +31,6 @@ matplotlib, ipywidgets or Jupyter.
 import importlib
 
 from ivrkit.camera import Camera
-from ivrkit.sim import Sim, SimConfig, Truth
 from ivrkit.world import World
 
 __all__ = ["Camera", "Sim", "SimConfig", "Truth", "World"]
@@ -42,9 +42,18 @@ _SUBMODULES = {
     "coursework", "grading", "bench", "templates",
 }
 
+#: Names of the package that live in a submodule importing pybullet, loaded on first access.
+_SIM_NAMES = {"Sim", "SimConfig", "Truth"}
+
 
 def __getattr__(name):
     # PEP 562: `ivrkit.vision` and friends load on first access.
     if name in _SUBMODULES:
         return importlib.import_module(f"ivrkit.{name}")
+    if name in _SIM_NAMES:
+        return getattr(importlib.import_module("ivrkit.sim"), name)
     raise AttributeError(f"module 'ivrkit' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | _SUBMODULES | _SIM_NAMES)

@@ -37,14 +37,18 @@ def _import_pybullet():
     In a notebook that banner shows as a red stderr box above the first output, which students
     read as an error.
     """
-    if "pybullet" in sys.modules:
+    if sys.modules.get("pybullet") is not None:
         return sys.modules["pybullet"]
     sys.stderr.flush()
     saved = os.dup(2)
     try:
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), 2)
-            import pybullet
+            try:
+                import pybullet
+            except ImportError as error:
+                raise ImportError("ivrkit.Sim needs the pybullet module, which is not installed "
+                                  "here: pip install -r environment.txt") from error
     finally:
         os.dup2(saved, 2)
         os.close(saved)

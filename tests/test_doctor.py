@@ -1,6 +1,8 @@
 """`python -m ivrkit doctor`: real checks on this installation, and the failure path."""
 
 import re
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -127,3 +129,21 @@ def test_a_check_names_a_bad_status():
     with pytest.raises(ValueError, match=r"status must be one of \('ok', 'warn', 'fail'\), "
                                          r"got 'fine'"):
         doctor.Check("python", "fine", "3.13.0")
+
+
+def test_without_pybullet_the_doctor_still_reports_and_names_the_fix():
+    # `import ivrkit` must not need pybullet, so that the doctor can say what is wrong.
+    code = ("import runpy, sys\n"
+            "sys.modules['pybullet'] = None\n"          # as if no pybullet were installed
+            "import ivrkit\n"
+            "assert 'ivrkit.sim' not in sys.modules, 'import ivrkit loaded the simulator'\n"
+            "sys.argv = ['ivrkit', 'doctor']\n"
+            "runpy.run_module('ivrkit', run_name='__main__')\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 1, (result.returncode, result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    render = next(line for line in result.stdout.splitlines() if line.lstrip().startswith(
+        ("FAIL", "render")) and "render" in line)
+    assert "FAIL" in render and "pybullet" in render, result.stdout
+    assert doctor.INSTALL in result.stdout, result.stdout
