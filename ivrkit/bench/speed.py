@@ -30,7 +30,7 @@ from ivrkit.vision import observe
 #: The solution notebooks the kit ships, in course order (``solutions/NAME.ipynb``).
 NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
              "04_target_detection", "05_forward_kinematics", "06_closed_loop_control",
-             "07_null_space_control")
+             "07_null_space_control", "08_joint1_moving")
 
 #: The world issue's requirements on one vision tick at 800 px.
 TICK_COST_LIMIT = 1.5     # at most 1.5x two bare pybullet renders

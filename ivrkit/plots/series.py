@@ -147,11 +147,12 @@ def plot_joints(recording, joints=(2, 3, 4), axes=None, *, estimates=None):
     ----------
     recording : ivrkit.recorder.Recording
     joints : sequence of int
-        Joint numbers 1–4 to plot (estimates exist for 2–4 only).
+        Joint numbers 1–4 to plot (with ``(n, 3)`` estimates, 2–4 only).
     axes : sequence of matplotlib Axes, optional
-    estimates : dict str -> (n, 3) float, radians, optional
-        Method name -> estimated q2, q3, q4 per tick (NaN: none). The first is labelled with the
-        original topic ``/observed/jointN``, the others with the method's name after it.
+    estimates : dict str -> (n, 3) or (n, 4) float, radians, optional
+        Method name -> estimated q2, q3, q4 per tick, or q1..q4 (option 4.1); NaN: none. The
+        first is labelled with the original topic ``/observed/jointN``, the others with the
+        method's name after it.
 
     Returns
     -------
@@ -167,7 +168,8 @@ def plot_joints(recording, joints=(2, 3, 4), axes=None, *, estimates=None):
         styles = {topic("joint_state", joint): {"ls": "--"}}
         for i, (method, values) in enumerate((estimates or {}).items()):
             name = topic("joint_observed", joint) + ("" if i == 0 else f" ({method})")
-            series[name] = np.asarray(values)[:, joint - 2]
+            values = np.asarray(values)
+            series[name] = values[:, joint - (1 if values.shape[1] == 4 else 2)]
             styles[name] = {"lw": 1.0, "ls": "-" if i == 0 else ":"}
         rqt_plot(recording.t, series, ax, ylabel=f"q{joint} (rad)", styles=styles)
         ax.label_outer()

@@ -133,7 +133,8 @@ def show_centres(image, centres, *, truth=None, colour="black", ax=None, margin=
 
 def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints=(2, 3, 4),
                             title=None):
-    """Figures 1–3: each joint's estimate over its command, with the command ± ``bar`` shaded.
+    """Figures 1–3 (or option 4.1's four): each joint's estimate over its command, with the
+    command ± ``bar`` shaded.
 
     The report's requirement was an estimate within ``bar`` of the command at every frame: an
     estimate that leaves the shaded band, or has a gap (NaN), misses it there.
@@ -141,13 +142,13 @@ def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints
     Parameters
     ----------
     recording : ivrkit.recorder.Recording
-    estimates : dict str -> (n, 3) float, radians
-        Label -> estimated q2, q3, q4 per tick (see :func:`ivrkit.plots.plot_joints`).
+    estimates : dict str -> (n, 3) or (n, 4) float, radians
+        Label -> estimated q2, q3, q4 per tick, or q1..q4 (see :func:`ivrkit.plots.plot_joints`).
     bar : float, radians
         Half-width of the band around the command.
     axes : sequence of matplotlib Axes, optional
     joints : sequence of int
-        Which of joints 2, 3, 4 to plot.
+        Which joints to plot: of 2, 3, 4 with ``(n, 3)`` estimates, of 1–4 with ``(n, 4)``.
     title : str, optional
         Drawn over the first axes (e.g. which stages made the estimates).
 
@@ -161,6 +162,9 @@ def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints
     >>> axes = plot_joints_against_bar(recording, {"yours": np.zeros((30, 3))}, title="mine")
     >>> axes[0].get_title(), len(axes[0].collections)
     ('mine', 1)
+    >>> four = plot_joints_against_bar(recording, {"yours": np.zeros((30, 4))}, joints=(1, 2, 3, 4))
+    >>> [ax.get_ylabel() for ax in four]
+    ['q1 (rad)', 'q2 (rad)', 'q3 (rad)', 'q4 (rad)']
     """
     axes = plot_joints(recording, joints, axes, estimates=estimates)
     for ax, joint in zip(axes, joints):

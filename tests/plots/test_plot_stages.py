@@ -40,3 +40,14 @@ def test_the_bar_is_shaded_around_the_command():
                                                                          atol=0.01)
     assert axes[0].get_title() == "mine"
     assert [line.get_label() for line in axes[0].lines][-1] == "/observed/joint2"
+
+
+def test_four_joint_estimates_plot_q1_to_q4_from_their_own_columns():
+    t = np.linspace(0.2, 6.0, 30)
+    command = np.column_stack([np.pi * np.sin(t), np.sin(t), np.cos(t), 0.5 * np.sin(t)])
+    recording = SimpleNamespace(t=t, command=command, joints=command)
+    estimates = command + 0.01
+    axes = plots.plot_joints_against_bar(recording, {"yours": estimates}, joints=(1, 2, 3, 4))
+    for k, ax in enumerate(axes):
+        observed = [line for line in ax.lines if line.get_label() == f"/observed/joint{k + 1}"]
+        assert len(observed) == 1 and np.allclose(observed[0].get_ydata(), estimates[:, k])
