@@ -190,7 +190,7 @@ def show_template_match(image, match, *, found=None, axes=None):
 
     >>> import cv2
     >>> from ivrkit import vision
-    >>> image = np.full((80, 80, 3), 255, np.uint8)
+    >>> image = np.full((800, 800, 3), 255, np.uint8)
     >>> _ = cv2.circle(image, (50, 40), 11, (255, 153, 25), -1)
     >>> axes = show_template_match(image, vision.match_templates(image))
     >>> axes[2].get_title()

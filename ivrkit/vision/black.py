@@ -41,11 +41,13 @@ import numpy as np
 
 from ivrkit import geometry
 from ivrkit.checks import check_array, check_number
-from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION
+from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION, image_scale
 from ivrkit.vision.reconstruction import _check_cameras, _check_images, _intersect_rays
 from ivrkit.vision.silhouette import _find
 
-#: Two discs whose rays pass further apart than this (m) are not the same sphere.
+#: Two discs whose rays pass further apart than this (m, in an 800 px image; divided by the
+#: image's :func:`~ivrkit.vision.colours.image_scale` below 800 px, where a pixel is wider)
+#: are not the same sphere.
 MAX_GAP = 0.06
 
 #: How far a sphere's place in the chain (m) and its radius (m) may stray from the chain's
@@ -165,6 +167,7 @@ class _Candidates:
                      for camera, discs in zip(cameras, self.discs)]
         self.used = [set(), set()]
         n1, n2 = len(self.discs[0]), len(self.discs[1])
+        max_gap = MAX_GAP / min(image_scale(self.images[0].shape), 1.0)
         self.pairs = []
         if n1 and n2:
             (o1, d1), (o2, d2) = self.rays
@@ -172,7 +175,7 @@ class _Candidates:
             i, j = i.ravel(), j.ravel()
             points, gaps = _intersect_rays(o1[i], d1[i], o2[j], d2[j])
             for a, b, point, gap in zip(i, j, points, gaps):
-                if gap < MAX_GAP:
+                if gap < max_gap:
                     radius = (self.radius(0, a, point) + self.radius(1, b, point)) / 2
                     self.pairs.append((int(a), int(b), point, radius))
 

@@ -18,6 +18,14 @@ between red (0) and yellow (30) at a hue of about 17, in a band of their own, so
 taken for either. Thresholds on hue and saturation rather than on RGB are what make this hold
 from the darkest to the brightest light.
 
+**Image size.** Every size in pixels in :mod:`ivrkit.vision` is written for the assignment's
+800 px cameras (:data:`REFERENCE_SIZE`) and scaled to the image at hand by
+:func:`image_scale`, :math:`s = H / 800`: the kit's cameras keep their 80° field of view at
+any size, so the focal length :math:`f = (H/2) / \\tan 40°` and every disc a sphere of radius
+R at distance D makes, :math:`f R / D` pixels across its radius, grow in proportion to H.
+Lengths scale by s, areas by :math:`s^2`; tolerances that stand for the half-pixel steps of
+a rasterised edge stay in pixels. The image's size is its ``shape``: nothing else is needed.
+
 Conventions: images are ``(H, W, 3) uint8`` RGB; pixels ``uv`` with u to the right, v down,
 pixel centres at integers.
 
@@ -62,6 +70,33 @@ MIN_VALUE = 15
 #: at least 25 at the darkest (0.1).
 DARK_VALUE = 25
 
+#: The image height (pixels) that the vision's pixel sizes are written for: the assignment's.
+REFERENCE_SIZE = 800
+
+
+def image_scale(shape):
+    """How many pixels of an image make one pixel of an 800 px image of the same camera.
+
+    .. math:: s = \\frac{H}{800} = \\frac{f_H}{f_{800}}, \\qquad f_H = \\frac{H/2}{\\tan 40°}
+
+    The kit's cameras have the same 80° field of view at every size, so a sphere's disc,
+    :math:`f R / D` pixels across its radius, is s times as large as at 800 px.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        An image's ``shape``, ``(H, W)`` or ``(H, W, 3)``.
+
+    Returns
+    -------
+    float
+
+    >>> image_scale((400, 400, 3)), image_scale((800, 800))
+    (0.5, 1.0)
+    """
+    return shape[0] / REFERENCE_SIZE
+
+
 # Labels of the classified image: 0 background, 1.. the COLOURS, then dark and unknown hues.
 _BACKGROUND = 0
 _LABELS = {colour: i + 1 for i, colour in enumerate(COLOURS)}
@@ -99,6 +134,11 @@ class LabelledImage:
     offset: tuple
     labels: np.ndarray
     pixels: dict
+
+    @property
+    def scale(self):
+        """The image's :func:`image_scale`: its pixels per pixel of an 800 px image."""
+        return image_scale(self.shape)
 
     def labels_in(self, u0, v0, u1, v1):
         """Labels of the pixels ``[v0:v1, u0:u1]``; outside the region of interest, background."""
@@ -141,24 +181,40 @@ def classify(image):
     return _classify(image)
 
 
-# The coarse pass samples every _COARSE-th pixel; the margin (full-resolution pixels) around
-# what it finds covers coloured slivers that fall between its samples.
+# The coarse pass samples every _COARSE-th pixel of an 800 px image (every s * _COARSE-th
+# of others, so that it always sees the same details of the world, and is never finer than
+# every pixel); the margin (full-resolution pixels) around what it finds covers coloured
+# slivers that fall between its samples.
 _COARSE = 4
-_ROI_MARGIN = 2 * _COARSE
+
+
+def coarse_step(shape):
+    """The sampling step of the coarse passes that find where the robot is, pixels.
+
+    Every 4th pixel of an 800 px image, every ``4 s``-th of others (:func:`image_scale`),
+    rounded, and every pixel of an image too small to sample more coarsely.
+
+    >>> coarse_step((800, 800, 3)), coarse_step((400, 400, 3)), coarse_step((200, 200, 3))
+    (4, 2, 1)
+    """
+    step = max(int(round(_COARSE * image_scale(shape))), 1)
+    return step if min(shape[:2]) >= 8 * step else 1
 
 
 def _classify(image):
     height, width = image.shape[:2]
     lower, upper = (0, MIN_SATURATION, MIN_VALUE), (180, 255, 255)
-    step = _COARSE if min(height, width) >= 8 * _COARSE else 1
-    small = cv2.resize(image, (width // step, height // step), interpolation=cv2.INTER_NEAREST)
+    step = coarse_step(image.shape)
+    margin = 2 * step
+    small = image if step == 1 else cv2.resize(image, (width // step, height // step),
+                                               interpolation=cv2.INTER_NEAREST)
     u, v, w, h = cv2.boundingRect(cv2.inRange(cv2.cvtColor(small, cv2.COLOR_RGB2HSV), lower, upper))
     if w == 0:
         u0, v0, u1, v1 = 0, 0, width, height          # nothing found coarsely: look at all
     else:
-        u0, v0 = max(step * u - _ROI_MARGIN, 0), max(step * v - _ROI_MARGIN, 0)
-        u1 = min(step * (u + w) + _ROI_MARGIN, width)
-        v1 = min(step * (v + h) + _ROI_MARGIN, height)
+        u0, v0 = max(step * u - margin, 0), max(step * v - margin, 0)
+        u1 = min(step * (u + w) + margin, width)
+        v1 = min(step * (v + h) + margin, height)
     labels = _labels(cv2.cvtColor(image[v0:v1, u0:u1], cv2.COLOR_RGB2HSV))
     pixels = {}
     for colour, label in _LABELS.items():

@@ -33,8 +33,36 @@ from ivrkit import geometry
 from ivrkit.checks import check_choice, check_image, check_number
 from ivrkit.vision.colours import _BACKGROUND, COLOURS, _classify
 
-#: Fewer pixels than this of one colour count as not seen.
+#: Fewer pixels than this of one colour count as not seen, in an 800 px image; in others in
+#: proportion to the area (:func:`min_pixels`).
 MIN_PIXELS = 4
+
+#: A circle is fitted to a disc's silhouette without a known radius only if at least this
+#: many of its edges are free, in an 800 px image; in others in proportion to the outline's
+#: length (:func:`min_silhouette`).
+MIN_SILHOUETTE = 8
+
+def min_pixels(scale):
+    """The fewest pixels of a colour that count as seen in an image of :func:`image_scale`
+    ``scale``: :data:`MIN_PIXELS` times the area's scale :math:`s^2`, and never fewer than 3
+    (a circle needs three points).
+
+    >>> min_pixels(1.0), min_pixels(0.5), min_pixels(2.0)
+    (4, 3, 16)
+    """
+    return max(int(round(MIN_PIXELS * scale ** 2)), 3)
+
+
+def min_silhouette(scale):
+    """The fewest free edges a circle is fitted to without a known radius, in an image of
+    :func:`image_scale` ``scale``: :data:`MIN_SILHOUETTE` times s (an outline's length grows
+    as the disc's radius), and never fewer than 5.
+
+    >>> min_silhouette(1.0), min_silhouette(0.5), min_silhouette(0.25)
+    (8, 5, 5)
+    """
+    return max(int(round(MIN_SILHOUETTE * scale)), 5)
+
 
 # The four neighbours of a pixel as (du, dv).
 _NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -54,12 +82,15 @@ class Blob:
     free : (m,) bool
         True where the pixel beyond the edge is background: there the edge is the sphere's
         silhouette for certain. False where it is another part (which may be in front).
+    scale : float
+        The image's :func:`ivrkit.vision.colours.image_scale` (its height / 800).
     """
 
     colour: str
     pixels: np.ndarray
     edges: np.ndarray
     free: np.ndarray
+    scale: float = 1.0
 
     @property
     def centroid(self):
@@ -86,7 +117,8 @@ def blob(labelled, colour, points=None):
     Returns
     -------
     Blob or None
-        None if fewer than :data:`MIN_PIXELS` pixels have the colour.
+        None if fewer than :func:`min_pixels` pixels have the colour (:data:`MIN_PIXELS` in an
+        800 px image).
 
     >>> image = np.full((20, 20, 3), 255, np.uint8)
     >>> image[5:8, 5:9] = (0, 0, 255)
@@ -96,7 +128,7 @@ def blob(labelled, colour, points=None):
     """
     check_choice("colour", colour, COLOURS)
     points = labelled.pixels[colour] if points is None else np.asarray(points)
-    if len(points) < MIN_PIXELS:
+    if len(points) < min_pixels(labelled.scale):
         return None
     height, width = labelled.shape
     u0, v0 = max(points[:, 0].min() - 1, 0), max(points[:, 1].min() - 1, 0)
@@ -114,7 +146,7 @@ def blob(labelled, colour, points=None):
     half_steps = np.asarray(_NEIGHBOURS, float)[direction] / 2
     edges = np.column_stack([uu + u0, vv + v0]) + half_steps
     return Blob(colour=colour, pixels=points.astype(float), edges=edges,
-                free=beyond_label[direction, vv, uu] == _BACKGROUND)
+                free=beyond_label[direction, vv, uu] == _BACKGROUND, scale=labelled.scale)
 
 
 def fit_circle(points, *, radius=None, start=None, iterations=5):
@@ -192,8 +224,8 @@ def sphere_centre(blob, *, radius=None, tolerance=0.75):
        centroid. Otherwise return the circle's centre.
 
     With ``radius`` the circle's radius is held at it; without, a fit that is unreliable (fewer
-    than eight silhouette edges, or a radius beyond twice the blob's enclosing circle) falls back
-    to the centroid.
+    silhouette edges than :func:`min_silhouette`, eight in an 800 px image, or a radius beyond
+    twice the blob's enclosing circle) falls back to the centroid.
 
     Parameters
     ----------
@@ -201,7 +233,9 @@ def sphere_centre(blob, *, radius=None, tolerance=0.75):
     radius : float, optional, pixels
         Expected radius of the disc, for example from the sphere's estimated depth.
     tolerance : float, pixels
-        How far inside the circle an edge may lie and still count as silhouette.
+        How far inside the circle an edge may lie and still count as silhouette. It stands for
+        the half-pixel steps of a rasterised outline, which are the same at every image size,
+        so it is not scaled with the image.
 
     Returns
     -------
@@ -243,7 +277,7 @@ def _sphere_circle(blob, radius, tolerance=0.75):
     edges, free = blob.edges, blob.free
     if free.all():
         return whole
-    if radius is None and free.sum() < 8:
+    if radius is None and free.sum() < min_silhouette(blob.scale):
         # Too little silhouette to fit: the centroid, flagged as possibly hidden.
         return blob.centroid, whole[1], True
     if radius is None:

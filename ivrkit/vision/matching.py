@@ -19,11 +19,22 @@ so those pixels neither count for nor against a template (the sums come from
 independent of the light; each template is tried at two scales (:data:`SCALES`) because the
 targets' distance from a camera varies by a third.
 
+**Image size.** The templates were cut from 800 px images. For an image of another size the
+stored masks are resized by its :func:`~ivrkit.vision.colours.image_scale` :math:`s = H/800`
+times each of :data:`SCALES` (:func:`scaled_templates`, computed once per image height), with
+``cv2.INTER_AREA`` and a threshold at one half: each resized pixel is the fraction of it the
+template's orange covers, and it is orange if that is more than half, which is what a render at
+that size shows of an edge (a pixel takes the colour at its centre). Resizing the one stored
+template, rather than rendering one per size, keeps ``templates/`` the single source that the
+report's method matches against; at 200 px a resized template differs from a fresh render of
+the sphere by at most a pixel along its rim. The distances in pixels below (:data:`NEARBY`, the
+search margin) are scaled by s as well.
+
 The sphere is at the best place where the sphere template beats the box template there and within
 :data:`NEARBY` pixels around; the box likewise, away from the sphere.
 
 >>> import numpy as np, cv2
->>> image = np.full((100, 100, 3), 255, np.uint8)
+>>> image = np.full((800, 800, 3), 255, np.uint8)    # sizes as at 800 px
 >>> _ = cv2.circle(image, (70, 40), 11, (255, 153, 25), -1)          # an orange disc
 >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)  # an orange box
 >>> match = match_templates(image)
@@ -37,10 +48,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ivrkit.checks import check_image
+from ivrkit.checks import check_image, check_int
 from ivrkit.data import TEMPLATE_MARGIN as MARGIN_PIXELS
 from ivrkit.data import load_templates
-from ivrkit.vision.colours import _BACKGROUND, _classify
+from ivrkit.vision.colours import _BACKGROUND, _classify, image_scale
+from ivrkit.vision.detection import min_pixels
 
 #: A template must score at least this (correlation coefficient, at most 1) to count as found.
 MIN_SCORE = 0.3
@@ -56,13 +68,23 @@ SCALES = {"sphere": (0.85, 1.15), "box": (0.75, 1.0)}
 MIN_KNOWN = 0.3
 MIN_FOUND = 0.2
 
-#: How near (pixels) the other template's score counts when deciding which template wins.
+#: How near (pixels, in an 800 px image; :func:`nearby` in others) the other template's score
+#: counts when deciding which template wins.
 NEARBY = 6
 
-_NEARBY = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * NEARBY + 1,) * 2)
-
-#: Template centres are tried over the orange's bounding box grown by this many pixels.
+#: Template centres are tried over the orange's bounding box grown by this many pixels (in an
+#: 800 px image; in proportion, but at least one, in others).
 _CENTRE_MARGIN = 2
+
+
+def nearby(scale):
+    """:data:`NEARBY` in an image of :func:`~ivrkit.vision.colours.image_scale` ``scale``,
+    pixels: scaled, rounded, at least one.
+
+    >>> nearby(1.0), nearby(0.5), nearby(0.25)
+    (6, 3, 2)
+    """
+    return max(int(round(NEARBY * scale)), 1)
 
 
 @functools.lru_cache(maxsize=1)
@@ -92,16 +114,51 @@ def _scaled(mask, factor):
     return (cv2.resize(mask, (w, h), interpolation=cv2.INTER_AREA) > 0.5).astype(np.float32)
 
 
-@functools.lru_cache(maxsize=1)
-def _scaled_templates():
-    """Each template mask at each of its :data:`SCALES`."""
-    return {name: [_scaled(mask, scale) for scale in SCALES[name]]
+def scaled_templates(height):
+    """The template masks as :func:`match_templates` tries them in images ``height`` px high.
+
+    Each stored (800 px) mask is resized by :math:`s \\cdot` each of its :data:`SCALES`, with
+    :math:`s = H / 800` (see the module docstring); computed once per height.
+
+    Parameters
+    ----------
+    height : int, pixels
+        The images' height.
+
+    Returns
+    -------
+    dict of str -> list of (h, w) float32
+        ``"sphere"`` and ``"box"``: one 0/1 mask of odd sides per scale of :data:`SCALES`.
+
+    Raises
+    ------
+    ValueError
+        If ``height`` is not a positive integer.
+
+    >>> [mask.shape for mask in scaled_templates(800)["sphere"]]
+    [(25, 25), (33, 33)]
+    >>> [mask.shape for mask in scaled_templates(400)["sphere"]]
+    [(13, 13), (17, 17)]
+    """
+    return _scaled_templates(check_int("height", height, low=1))
+
+
+@functools.lru_cache(maxsize=8)
+def _scaled_templates(height):
+    scale = image_scale((height,))
+    return {name: [_scaled(mask, scale * factor) for factor in SCALES[name]]
             for name, mask in template_masks().items()}
 
 
-def _sphere_radius():
-    """Radius of the template sphere's disc, pixels."""
-    return template_masks()["sphere"].shape[0] / 2 - MARGIN_PIXELS
+@functools.lru_cache(maxsize=8)
+def _nearby_kernel(scale):
+    reach = nearby(scale)
+    return cv2.getStructuringElement(cv2.MORPH_RECT, (2 * reach + 1,) * 2)
+
+
+def _sphere_radius(scale=1.0):
+    """Radius of the template sphere's disc in an image of ``scale``, pixels."""
+    return scale * (template_masks()["sphere"].shape[0] / 2 - MARGIN_PIXELS)
 
 
 @dataclass(frozen=True)
@@ -121,7 +178,10 @@ class TemplateMatch:
     sphere_score, box_score : float
         The scores there (NaN if none).
     sphere_scale, box_scale : float
-        The template scale that scored best there (NaN if none).
+        The template scale of :data:`SCALES` that scored best there (NaN if none).
+    image_scale : float
+        The image's :func:`~ivrkit.vision.colours.image_scale`: the templates were resized by
+        it times ``sphere_scale`` or ``box_scale``.
     """
 
     offset: tuple
@@ -134,6 +194,7 @@ class TemplateMatch:
     box_score: float
     sphere_scale: float
     box_scale: float
+    image_scale: float = 1.0
 
     def __repr__(self):
         def where(uv):
@@ -159,7 +220,7 @@ def match_templates(image):
     TypeError, ValueError
         If ``image`` is not an ``(H, W, 3) uint8`` array.
 
-    >>> image = np.full((100, 100, 3), 255, np.uint8)
+    >>> image = np.full((800, 800, 3), 255, np.uint8)
     >>> _ = cv2.circle(image, (70, 40), 11, (255, 153, 25), -1)          # an orange disc
     >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)  # an orange box
     >>> match_templates(image)
@@ -171,16 +232,18 @@ def match_templates(image):
 
 def _match(labelled):
     points = labelled.pixels["orange"]
-    if len(points) < 4:
+    if len(points) < min_pixels(labelled.scale):
         return None
-    templates = _scaled_templates()
-    half = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2
+    scale = labelled.scale
     height, width = labelled.shape
+    templates = _scaled_templates(height)
+    half = np.max([t.shape for scaled in templates.values() for t in scaled], axis=0) // 2
+    margin = max(int(round(_CENTRE_MARGIN * scale)), 1)
     # Template centres: over the orange's bounding box. Pixels: that, plus half a template.
-    u0 = max(points[:, 0].min() - _CENTRE_MARGIN, 0)
-    v0 = max(points[:, 1].min() - _CENTRE_MARGIN, 0)
-    u1 = min(points[:, 0].max() + _CENTRE_MARGIN + 1, width)
-    v1 = min(points[:, 1].max() + _CENTRE_MARGIN + 1, height)
+    u0 = max(points[:, 0].min() - margin, 0)
+    v0 = max(points[:, 1].min() - margin, 0)
+    u1 = min(points[:, 0].max() + margin + 1, width)
+    v1 = min(points[:, 1].max() + margin + 1, height)
     hv, hu = int(half[0]), int(half[1])
     orange = np.zeros((v1 - v0 + 2 * hv, u1 - u0 + 2 * hu), np.float32)
     orange[points[:, 1] - v0 + hv, points[:, 0] - u0 + hu] = 1.0
@@ -193,20 +256,21 @@ def _match(labelled):
     # A template wins at a place if it beats the other template there and anywhere within
     # NEARBY: just off the box's centre the sphere template can beat the box template, but it
     # cannot beat the box template's peak a few pixels away.
-    sphere_wins = sphere_map > cv2.dilate(box_map, _NEARBY)
-    box_wins = box_map > cv2.dilate(sphere_map, _NEARBY)
+    kernel = _nearby_kernel(scale)
+    sphere_wins = sphere_map > cv2.dilate(box_map, kernel)
+    box_wins = box_map > cv2.dilate(sphere_map, kernel)
     sphere, sphere_score, sphere_scale = _peak(np.where(sphere_wins, sphere_map, -1.0),
                                                scales["sphere"], (u0, v0))
     if sphere is not None:
         # The box cannot sit where the sphere is.
-        reach = _sphere_radius() * sphere_scale
+        reach = _sphere_radius(scale) * sphere_scale
         cv2.circle(box_wins.view(np.uint8), (int(sphere[0] - u0), int(sphere[1] - v0)),
                    int(np.ceil(reach)), 0, -1)
     box, box_score, box_scale = _peak(np.where(box_wins, box_map, -1.0), scales["box"], (u0, v0))
     return TemplateMatch(offset=(u0, v0), mask=orange[hv:-hv or None, hu:-hu or None] > 0,
                          sphere_response=sphere_map, box_response=box_map, sphere=sphere, box=box,
                          sphere_score=sphere_score, box_score=box_score,
-                         sphere_scale=sphere_scale, box_scale=box_scale)
+                         sphere_scale=sphere_scale, box_scale=box_scale, image_scale=scale)
 
 
 def _responses(orange, known, templates, half):

@@ -38,7 +38,7 @@ from ivrkit import geometry
 from ivrkit.camera import Camera
 from ivrkit.checks import check_array, check_image, check_number
 from ivrkit.vision.colours import _BACKGROUND, _classify
-from ivrkit.vision.detection import _find_spheres, _sphere_circle, blob
+from ivrkit.vision.detection import _find_spheres, _sphere_circle, blob, min_silhouette
 
 #: For each sphere, the sphere it hangs from and the link length between their centres, m.
 #: Used to place a sphere that only one camera sees.
@@ -51,20 +51,25 @@ PARENTS = {"yellow": ("blue", geometry.LINK_LENGTHS[0]),
 #: the radius that its first 3-D estimate predicts (its silhouette alone is too short an arc).
 MOSTLY_HIDDEN = 0.35
 
+# The tolerances in metres below are an 800 px image's: a pixel there is about 3.8 cm at the
+# arm's 18 m from a camera, and in an image of scale s (:func:`~ivrkit.vision.colours.image_scale`) 1/s times that,
+# so they are divided by s (:func:`_metres`); the sphere centres' errors grow alike.
+
 #: A sphere seen by one camera only is placed within this of one link length from its parent
-#: (m), searching its ray in steps of RAY_STEP (m).
+#: (m, in an 800 px image), searching its ray in steps of RAY_STEP (m).
 LINK_TOLERANCE = 0.05
 RAY_STEP = 0.01
 
-#: How well the parent's position fixes the link length of such a sphere, m.
+#: How well the parent's position fixes the link length of such a sphere, m (800 px).
 LINK_PRECISION = 0.01
 
 #: A sphere counts as hidden where this fraction of its disc would be covered (a few of its
 #: pixels may peek out, too few to be found, and the disc's rim is uncertain by a pixel).
 HIDDEN = 0.9
 
-#: Two rays through a sphere's centres that pass further apart than this (m) disagree: the
-#: sphere is left unlocated. (Over random configurations they pass within 2.2 cm.)
+#: Two rays through a sphere's centres that pass further apart than this (m, in an 800 px
+#: image) disagree: the sphere is left unlocated. (Over random configurations they pass within
+#: 2.2 cm at 800 px.)
 MAX_GAP = 0.04
 
 #: A disc showing less than this fraction of itself is a sliver, too little to triangulate
@@ -331,6 +336,7 @@ def _locate_spheres(labelled_images, cameras):
                 for colour, b in camera_blobs.items()} for camera_blobs in blobs]
     uv = [{colour: None if c is None else c[0] for colour, c in camera.items()}
           for camera in circles]
+    scale = labelled_images[0].scale
     located = {}
     # From the base out, so that a sphere's parent is placed before it.
     for colour in geometry.SPHERE_COLOURS:
@@ -340,7 +346,8 @@ def _locate_spheres(labelled_images, cameras):
         if len(seen) == 1 and anchor is not None:
             k = seen[0]
             located[colour] = _hidden_on_ray(cameras[k], uv[k][colour], anchor, length,
-                                             labelled_images[1 - k], cameras[1 - k], colour)
+                                             labelled_images[1 - k], cameras[1 - k], colour,
+                                             scale)
             continue
         if len(seen) < 2:
             located[colour] = None
@@ -361,10 +368,10 @@ def _locate_spheres(labelled_images, cameras):
             # with the radius that the first 3-D estimate predicts.
             for k in (0, 1):
                 b, (_, _, hidden) = blobs[k][colour], circles[k][colour]
-                if hidden and (shown[k] < MOSTLY_HIDDEN or b.free.sum() < 8):
+                if hidden and (shown[k] < MOSTLY_HIDDEN or b.free.sum() < min_silhouette(b.scale)):
                     uv[k][colour] = _sphere_circle(b, radius[k])[0]
             point, gap = _triangulate_pair(uv, colour, cameras, gap=True)
-            if gap > MAX_GAP:
+            if gap > _metres(MAX_GAP, scale):
                 # The two rays miss each other: at least one centre is not the sphere's (say the
                 # end effector half inside the orange sphere). Better unlocated than wrong.
                 point = None
@@ -409,27 +416,29 @@ def _on_ray_at_distance(camera, uv, anchor, length, score):
     return max(candidates, key=score)
 
 
-def _hidden_on_ray(camera, uv, anchor, length, other_labelled, other_camera, colour):
+def _hidden_on_ray(camera, uv, anchor, length, other_labelled, other_camera, colour, scale=1.0):
     """Place a sphere that only ``camera`` sees: on its ray, one link length (within
     :data:`LINK_TOLERANCE`) from ``anchor``, and hidden from the other camera.
 
     The ray is sampled every :data:`RAY_STEP` metres where the link length allows; of the
     stretches where the other camera would see the sphere covered (:data:`HIDDEN`), the
     one nearest the exact link length wins, and the middle of its samples within
-    :data:`LINK_PRECISION` of the best is the estimate. Where the ray crosses the sphere of
+    :data:`LINK_PRECISION` of the best is the estimate (both tolerances for an image of
+    ``scale``, :func:`_metres`). Where the ray crosses the sphere of
     radius ``length`` that is the crossing; where it grazes it (link 3 across the camera's view),
     the link length hardly fixes the depth and the stretch that hides the sphere does.
     """
     origin, direction = camera.ray(uv)
     offset = origin - anchor
     half_b, c = direction @ offset, offset @ offset
-    outer = half_b ** 2 - (c - (length + LINK_TOLERANCE) ** 2)
+    tolerance = _metres(LINK_TOLERANCE, scale)
+    outer = half_b ** 2 - (c - (length + tolerance) ** 2)
     if outer <= 0:
         return origin - half_b * direction
     s = np.arange(-half_b - np.sqrt(outer), -half_b + np.sqrt(outer), RAY_STEP)
     points = origin + s[:, None] * direction
     misfit = np.abs(np.linalg.norm(points - anchor, axis=1) - length)
-    keep = (misfit <= LINK_TOLERANCE) & (s > 0)
+    keep = (misfit <= tolerance) & (s > 0)
     if not keep.any():
         return origin - half_b * direction
     s, points, misfit = s[keep], points[keep], misfit[keep]
@@ -441,7 +450,7 @@ def _hidden_on_ray(camera, uv, anchor, length, other_labelled, other_camera, col
     chosen = min(stretches, key=lambda run: misfit[run].min())
     # Within it, the samples as near the link length as the parent's own error allows; their
     # middle (just the best one, unless the ray grazes).
-    chosen = chosen[misfit[chosen] <= misfit[chosen].min() + LINK_PRECISION]
+    chosen = chosen[misfit[chosen] <= misfit[chosen].min() + _metres(LINK_PRECISION, scale)]
     return points[chosen[len(chosen) // 2]]
 
 
@@ -463,6 +472,13 @@ def _hidden_fraction(labelled, camera, point, colour):
     inside = (uu - uv[0]) ** 2 + (vv - uv[1]) ** 2 <= rho ** 2
     covered = labelled.labels_in(u0, v0, u1, v1) != _BACKGROUND
     return float(covered[inside].mean()) if inside.any() else 0.0
+
+
+def _metres(tolerance, scale):
+    """A tolerance in metres written for 800 px images, for an image of ``scale``: a pixel's
+    width at a given distance is 1/s times an 800 px image's. Never tighter than at 800 px:
+    beyond that the errors are no longer mostly the pixels'."""
+    return tolerance / min(scale, 1.0)
 
 
 def _check_camera(name, camera):

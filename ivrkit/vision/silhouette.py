@@ -46,7 +46,7 @@ import cv2
 import numpy as np
 
 from ivrkit.checks import check_image
-from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION
+from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION, coarse_step, image_scale
 from ivrkit.vision.detection import fit_circle
 
 #: A disc needs at least this much of the circle 1.5 px outside it to be background (0–1).
@@ -69,8 +69,9 @@ MIN_RADIUS = 4.0
 _ANGLES = np.linspace(0, 2 * np.pi, 48, endpoint=False)
 _SHOULDER_ANGLES = np.linspace(0, 2 * np.pi, 96, endpoint=False)
 
-# Pixels kept around the arm's bounding box (the coarse pass may miss up to 3 at each side).
-_MARGIN = 8
+# Pixels kept around the arm's bounding box, in coarse steps (:func:`coarse_step`: the coarse
+# pass may miss up to a step less one at each side).
+_MARGIN_STEPS = 2
 
 # The outline pixels within a band (pixels) of a disc's circle are fitted, twice: first a wide
 # band around the distance transform's circle, then a narrow one around the fitted circle.
@@ -144,15 +145,18 @@ def find_black_spheres(image):
 def _find(image):
     """The ``(n, 3)`` discs of an image (see :func:`find_black_spheres`)."""
     height, width = image.shape[:2]
-    # A quarter-resolution pass finds the arm's box; only that box is converted to HSV.
-    step = 4 if min(height, width) >= 64 else 1
-    small = cv2.resize(image, (width // step, height // step), interpolation=cv2.INTER_NEAREST)
+    # A coarse pass (every 4th pixel at 800 px) finds the arm's box; only that box is
+    # converted to HSV.
+    step = coarse_step(image.shape)
+    margin = _MARGIN_STEPS * step
+    small = image if step == 1 else cv2.resize(image, (width // step, height // step),
+                                               interpolation=cv2.INTER_NEAREST)
     u, v, w, h = cv2.boundingRect(cv2.inRange(small, (0, 0, 0), (DARK_VALUE - 1,) * 3))
     if w == 0:
         return np.zeros((0, 3))
-    u0, v0 = max(step * u - _MARGIN, 0), max(step * v - _MARGIN, 0)
-    u1 = min(step * (u + w) + _MARGIN, width)
-    v1 = min(step * (v + h) + _MARGIN, height)
+    u0, v0 = max(step * u - margin, 0), max(step * v - margin, 0)
+    u1 = min(step * (u + w) + margin, width)
+    v1 = min(step * (v + h) + margin, height)
     hsv = cv2.cvtColor(image[v0:v1, u0:u1], cv2.COLOR_RGB2HSV)
     # Framed in background, so that the distance transform and the outline see the image
     # border as background.
@@ -160,7 +164,7 @@ def _find(image):
     coloured = cv2.inRange(hsv, (0, MIN_SATURATION, 0), (180, 255, 255))
     coloured = cv2.copyMakeBorder(coloured, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     distance = cv2.distanceTransform(roi, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    smallest = max(MIN_RADIUS * height / 800, 2.0)
+    smallest = max(MIN_RADIUS * image_scale(image.shape), 2.0)
     peaks = (distance >= smallest) & (distance >= cv2.dilate(distance, np.ones((3, 3))))
     rows, cols = np.nonzero(peaks)
     radii = distance[rows, cols]

@@ -25,7 +25,7 @@ from ivrkit import geometry
 from ivrkit.checks import check_image
 from ivrkit.vision.colours import _classify
 from ivrkit.vision.detection import _sphere_circle, blob
-from ivrkit.vision.matching import (NEARBY, TemplateMatch, _match, _scaled, _sphere_radius,
+from ivrkit.vision.matching import (TemplateMatch, _match, _scaled, _sphere_radius, nearby,
                                     template_masks)
 from ivrkit.vision.reconstruction import _check_cameras, _check_images, _intersect_rays, _ray
 
@@ -40,7 +40,8 @@ def _box_footprint(match, points):
     """Which of ``points`` lie under the box template placed at the box peak (grown 1 px)."""
     if match.box is None:
         return np.zeros(len(points), bool)
-    footprint = cv2.dilate(_scaled(template_masks()["box"], match.box_scale),
+    # Grown by a pixel, the half-pixel steps of the rasterised outline, at any image size.
+    footprint = cv2.dilate(_scaled(template_masks()["box"], match.image_scale * match.box_scale),
                            np.ones((3, 3), np.uint8))
     th, tw = footprint.shape
     local = np.round(points - match.box).astype(int) + np.array([tw // 2, th // 2])
@@ -73,7 +74,7 @@ def _sphere_pixels(points, piece, match):
     peak (so that a bit of box beside the sphere is left out), and not under the box template
     placed at the box peak.
     """
-    radius = _sphere_radius() * match.sphere_scale
+    radius = _sphere_radius(match.image_scale) * match.sphere_scale
     keep, distance2 = _near_piece(points, piece, match.sphere, CORE * radius)
     keep &= distance2 <= (SPHERE_REACH * radius) ** 2
     return points[keep & ~_box_footprint(match, points)]
@@ -82,9 +83,9 @@ def _sphere_pixels(points, piece, match):
 def _box_pixels(points, piece, match):
     """The orange pixels that belong to the box found by ``match``: its connected piece, minus
     whatever lies within the sphere's reach."""
-    keep, _ = _near_piece(points, piece, match.box, NEARBY)
+    keep, _ = _near_piece(points, piece, match.box, nearby(match.image_scale))
     if match.sphere is not None:
-        reach = SPHERE_REACH * _sphere_radius() * match.sphere_scale
+        reach = SPHERE_REACH * _sphere_radius(match.image_scale) * match.sphere_scale
         keep &= ((points - match.sphere) ** 2).sum(axis=1) > reach ** 2
     return points[keep]
 
@@ -109,7 +110,7 @@ def _detect(labelled):
     if match.sphere is not None:
         found = blob(labelled, "orange", _sphere_pixels(points, piece, match))
         if found is None:
-            target, radius = match.sphere, _sphere_radius() * match.sphere_scale
+            target, radius = match.sphere, _sphere_radius(match.image_scale) * match.sphere_scale
         else:
             target, radius, _ = _sphere_circle(found, None)
     box = None
@@ -140,7 +141,7 @@ def find_target(image):
     TypeError, ValueError
         If ``image`` is not an ``(H, W, 3) uint8`` array.
 
-    >>> image = np.full((100, 100, 3), 255, np.uint8)
+    >>> image = np.full((800, 800, 3), 255, np.uint8)
     >>> _ = cv2.circle(image, (70, 40), 11, (255, 153, 25), -1)          # an orange disc
     >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)  # an orange box
     >>> find_target(image)
@@ -168,7 +169,7 @@ def find_box(image):
     TypeError, ValueError
         If ``image`` is not an ``(H, W, 3) uint8`` array.
 
-    >>> image = np.full((100, 100, 3), 255, np.uint8)
+    >>> image = np.full((800, 800, 3), 255, np.uint8)
     >>> _ = cv2.circle(image, (70, 40), 11, (255, 153, 25), -1)
     >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)
     >>> find_box(image)

@@ -256,7 +256,7 @@ def test_target_with_the_end_effector_on_it(rng):
 
 
 def test_sphere_and_box_told_apart_when_they_touch():
-    image = np.full((120, 120, 3), 255, np.uint8)
+    image = np.full((800, 800, 3), 255, np.uint8)
     cv2.circle(image, (50, 60), 11, ORANGE, -1)
     cv2.rectangle(image, (61, 44), (72, 66), ORANGE, -1)    # touching the disc's right side
     target, box = vision.find_target(image), vision.find_box(image)
@@ -265,7 +265,7 @@ def test_sphere_and_box_told_apart_when_they_touch():
 
 
 def test_target_partly_hidden_by_the_arm():
-    image = np.full((120, 120, 3), 255, np.uint8)
+    image = np.full((800, 800, 3), 255, np.uint8)
     cv2.circle(image, (60, 60), 11, ORANGE, -1)
     cv2.rectangle(image, (20, 30), (31, 52), ORANGE, -1)    # the box, away from it
     cv2.circle(image, (68, 66), 9, (255, 0, 0), -1)          # the red sphere in front
