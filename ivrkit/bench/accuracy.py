@@ -1,6 +1,8 @@
 """The benchmark's accuracy measurements, all judged against the simulator's ground truth.
 
 - :func:`measure_vision`: spheres, joint angles and target over the sinusoidal motion;
+- :func:`measure_sizes`: the same at 400 px next to 800 px (the vision scales its pixel sizes
+  and templates with the image);
 - :func:`measure_fk_table`: the report's figure 5, vision against forward kinematics;
 - :func:`measure_control`: closed-loop tracking and box clearance, with and without null space.
 
@@ -14,6 +16,7 @@ stops the measurement: the benchmark reports what the kit does, never a table wi
 """
 
 import math
+import time
 
 import numpy as np
 
@@ -158,6 +161,108 @@ def _vision_section(key, title, recording):
     rows = [Row(name, value, unit, report=report, limit=limit, note=notes.get(i, ""))
             for i, ((name, unit, report, limit), value) in enumerate(zip(VISION_ROWS, values))]
     return Section(key, title, rows, series={"t": recording.t, "joint_error": joint_error})
+
+
+#: The measures :func:`measure_sizes` reports, each once per image size: (name, unit, limit).
+SIZE_MEASURES = (
+    ("sphere 3-D error, median", "m", None),
+    ("sphere 3-D error, p95", "m", None),
+    *((f"joint {j} {kind}", "rad", JOINT_ERROR_LIMIT) for j in (2, 3, 4)
+      for kind in ("RMSE", "max error")),
+    *((f"target RMSE {axis}", "m", None) for axis in "xyz"),
+    ("target not located", "%", None),
+    ("box taken for the target", "%", None),
+    ("vision per tick, median", "ms", None),
+)
+
+
+def measure_sizes(*, sizes=(400, 800), seconds=30.0, rate=10.0, lightings=("fixed", "varying"),
+                  progress=False):
+    """Vision's accuracy at several image sizes, side by side, over the sinusoidal motion.
+
+    At each size the motion is recorded under each lighting and vision runs on every tick
+    (:func:`vision_estimates`); the ticks of all lightings are pooled per size. The box counts
+    as taken for the target in a tick where the located target is nearer the box's true centre
+    than the target's.
+
+    Parameters
+    ----------
+    sizes : sequence of int, pixels
+    seconds : float
+        Length of each motion, simulated seconds.
+    rate : float, Hz
+    lightings : sequence of {"fixed", "varying"}
+    progress : bool
+
+    Returns
+    -------
+    Section
+        For each of :data:`SIZE_MEASURES`, one row per size (``"<measure>, <size> px"``), the
+        sizes next to each other. The vision time is this machine's wall clock for
+        :func:`ivrkit.vision.observe` on the tick's two images.
+
+    >>> section = measure_sizes(sizes=(200,), seconds=0.2, lightings=("fixed",))
+    >>> [row.name for row in section.rows][:2]
+    ['sphere 3-D error, median, 200 px', 'sphere 3-D error, p95, 200 px']
+    """
+    ticks = max(1, round(seconds * rate))
+    title = (f"Vision by image size ({', '.join(map(str, sizes))} px; {seconds:g} s of the "
+             f"sinusoidal motion, {ticks} ticks, under {' and '.join(lightings)} lighting)")
+    values, taken = {}, {}
+    for size in sizes:
+        recordings, times = [], []
+        for lighting in lightings:
+            previous = [None]
+
+            def observe(images, cameras):
+                start = time.perf_counter()
+                estimates = vision_estimates(images, cameras, previous[0])
+                times.append(1000 * (time.perf_counter() - start))
+                previous[0] = estimates["joints"]
+                return estimates
+
+            with Sim(image_size=size, lighting=lighting) as sim:
+                recordings.append(recorder.record_motion(sim, seconds, rate=rate,
+                                                         observe=observe, progress=progress))
+        values[size], taken[size] = _size_values(recordings)
+        values[size].append(_percentile(times, 50))
+    notes = {0: "all four spheres, where located", 2: "estimate − measured joint angle",
+             12: "ivrkit.vision.observe, both images, this machine"}
+    rows = []
+    for i, (name, unit, limit) in enumerate(SIZE_MEASURES):
+        for size in sizes:
+            note = notes.get(i, "") if size == sizes[0] else ""
+            if name == "box taken for the target":
+                note = (f"{taken[size]} of {ticks * len(lightings)} ticks: the located target "
+                        f"nearer the box than the sphere")
+            rows.append(Row(f"{name}, {size} px", values[size][i], unit, limit=limit, note=note))
+    return Section("vision_sizes", title, rows)
+
+
+def _size_values(recordings):
+    """The values of :data:`SIZE_MEASURES` but the time, over recordings pooled, and the count
+    of ticks with the box taken for the target."""
+    spheres, joints, target, taken = [], [], [], 0
+    for recording in recordings:
+        observed, n = recording.observed, len(recording.t)
+        spheres.append(np.concatenate([
+            np.linalg.norm(_vectors(observed[f"sphere_{c}"], n) - recording.spheres[c], axis=1)
+            for c in geometry.SPHERE_COLOURS]))
+        joints.append(_vectors(observed["joints"], n) - recording.joints[:, 1:])
+        located = _vectors(observed["target"], n)
+        target.append(located - recording.target)
+        with np.errstate(invalid="ignore"):
+            taken += int(np.sum(np.linalg.norm(located - recording.box, axis=1)
+                                < np.linalg.norm(located - recording.target, axis=1)))
+    spheres, joints, target = (np.concatenate(a) for a in (spheres, joints, target))
+    spheres = spheres[np.isfinite(spheres)]
+    joints = joints[np.all(np.isfinite(joints), axis=1)]
+    seen = np.all(np.isfinite(target), axis=1)
+    values = [_percentile(spheres, 50), _percentile(spheres, 95)]
+    for j in range(3):
+        values += [_rms(joints[:, j]), float(np.max(np.abs(joints[:, j]))) if len(joints) else None]
+    values += [_rms(target[seen, axis]) for axis in range(3)]
+    return values + [100 * (1 - seen.mean()), 100 * taken / len(seen)], taken
 
 
 def measure_fk_table(*, configurations=tuple(REPORT_FK_TABLE), image_size=800):

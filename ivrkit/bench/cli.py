@@ -5,6 +5,8 @@ student report's figures and the course's requirements:
 
 - vision: sphere 3-D error, joint-angle errors over the 30 s sinusoidal motion (the course asked
   for less than 0.15 rad), target error per axis (:mod:`ivrkit.bench.accuracy`);
+- vision by image size: the same measures at 400 px next to 800 px, under both lights, and
+  the vision's time per tick at each (``--quick`` leaves it out unless ``--only`` names it);
 - the FK table: vision against forward kinematics for the report's ten configurations, whose
   distances were 0.54–0.73 m in the report;
 - control: tracking error next to the floor set by the unreachable workspace, and box clearance
@@ -47,15 +49,15 @@ from ivrkit.bench import accuracy, options, readme, speed
 from ivrkit.bench.results import BenchResult, from_json, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
-SECTIONS = ("vision", "vision_varying", "fk", "control", "render", "tick", "notebooks",
-            "joint1_moving", "black_joints")
+SECTIONS = ("vision", "vision_varying", "vision_sizes", "fk", "control", "render", "tick",
+            "notebooks", "joint1_moving", "black_joints")
 
 #: The sections of the original's options 4.1 and 4.3 (:mod:`ivrkit.bench.options`), which
 #: ``--quick`` leaves out unless ``--only`` names them.
 OPTION_SECTIONS = ("joint1_moving", "black_joints")
 
 #: The sections ``--quick`` leaves out unless they are asked for by name.
-QUICK_SKIPS = ("vision_varying", "notebooks") + OPTION_SECTIONS
+QUICK_SKIPS = ("vision_varying", "vision_sizes", "notebooks") + OPTION_SECTIONS
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
@@ -110,6 +112,8 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
         "vision_varying": lambda: accuracy.measure_vision(
             seconds=sizes["vision_seconds"], rate=sizes["vision_rate"], lighting="varying",
             progress=progress),
+        "vision_sizes": lambda: accuracy.measure_sizes(
+            seconds=sizes["vision_seconds"], rate=sizes["vision_rate"], progress=progress),
         "fk": lambda: accuracy.measure_fk_table(),
         "control": lambda: accuracy.measure_control(
             seconds=sizes["control_seconds"], progress=progress),

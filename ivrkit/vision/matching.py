@@ -20,14 +20,16 @@ independent of the light; each template is tried at two scales (:data:`SCALES`) 
 targets' distance from a camera varies by a third.
 
 **Image size.** The templates were cut from 800 px images. For an image of another size the
-stored masks are resized by its :func:`~ivrkit.vision.colours.image_scale` :math:`s = H/800`
-times each of :data:`SCALES` (:func:`scaled_templates`, computed once per image height), with
-``cv2.INTER_AREA`` and a threshold at one half: each resized pixel is the fraction of it the
-template's orange covers, and it is orange if that is more than half, which is what a render at
-that size shows of an edge (a pixel takes the colour at its centre). Resizing the one stored
-template, rather than rendering one per size, keeps ``templates/`` the single source that the
-report's method matches against; at 200 px a resized template differs from a fresh render of
-the sphere by at most a pixel along its rim. The distances in pixels below (:data:`NEARBY`, the
+stored masks are scaled by its :func:`~ivrkit.vision.colours.image_scale` :math:`s = H/800`
+times each of :data:`SCALES` about their centre pixel (:func:`scaled_templates`, computed once
+per image height), with ``cv2.warpAffine``'s bilinear interpolation and a threshold at one
+half: each new pixel is orange if the stored mask is orange where the pixel's centre falls, to
+a fraction of a pixel, which is how a render at that size colours a pixel. The scale is exact
+in both directions and only the window is rounded to odd sides (``cv2.resize`` to rounded
+sides would stretch a template's aspect by up to a pixel, which at 600 px made the box
+template lose to the sphere's on the box). Scaling the one stored template, rather than
+rendering one per size, keeps ``templates/`` the single source that the report's method
+matches against. The distances in pixels below (:data:`NEARBY`, the
 search margin) are scaled by s as well.
 
 The sphere is at the best place where the sphere template beats the box template there and within
@@ -39,7 +41,7 @@ The sphere is at the best place where the sphere template beats the box template
 >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)  # an orange box
 >>> match = match_templates(image)
 >>> match.sphere, match.box
-(array([70., 40.]), array([25., 39.]))
+(array([70., 40.]), array([26., 39.]))
 """
 
 import functools
@@ -109,9 +111,20 @@ def template_masks():
 
 
 def _scaled(mask, factor):
-    """A 0/1 mask resized by ``factor``, odd-sized so that its centre is a pixel."""
+    """A 0/1 mask scaled by ``factor`` about its centre pixel, in an odd-sized window.
+
+    Each new pixel samples the mask (bilinearly) where its centre falls and is orange if that
+    is more than one half, as a render at that scale colours a pixel by what lies at its centre.
+    The scale is exact in both directions; only the window is rounded (to odd sides, so that its
+    centre is a pixel).
+    """
     h, w = (max(int(round(n * factor)) // 2 * 2 + 1, 3) for n in mask.shape)
-    return (cv2.resize(mask, (w, h), interpolation=cv2.INTER_AREA) > 0.5).astype(np.float32)
+    rows, columns = mask.shape
+    warp = np.float32([[factor, 0, (w - 1) / 2 - factor * (columns - 1) / 2],
+                       [0, factor, (h - 1) / 2 - factor * (rows - 1) / 2]])
+    scaled = cv2.warpAffine(mask, warp, (w, h), flags=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return (scaled > 0.5).astype(np.float32)
 
 
 def scaled_templates(height):
@@ -224,7 +237,7 @@ def match_templates(image):
     >>> _ = cv2.circle(image, (70, 40), 11, (255, 153, 25), -1)          # an orange disc
     >>> _ = cv2.rectangle(image, (20, 30), (31, 51), (255, 153, 25), -1)  # an orange box
     >>> match_templates(image)
-    TemplateMatch(sphere=(70, 40) score 0.87, box=(25, 39) score 0.74)
+    TemplateMatch(sphere=(70, 40) score 0.83, box=(26, 39) score 0.74)
     """
     check_image("image", image)
     return _match(_classify(image))
