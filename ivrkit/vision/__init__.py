@@ -22,6 +22,11 @@ its segmentation masks. The stages are modules of their own, in the order the da
 - :mod:`ivrkit.vision.black` — those discs located and named by the chain's geometry
   (:func:`locate_black_spheres`).
 
+Any image size works: the pixel sizes are written for the assignment's 800 px cameras and
+scaled by the image's height, :func:`image_scale` (the kit's cameras keep an 80° field of view,
+so a sphere's disc grows with the image), and the templates are scaled to it
+(:func:`ivrkit.vision.matching.scaled_templates`). An image's size is its ``shape``.
+
 This package lists their public names.
 
 >>> import ivrkit
@@ -34,7 +39,8 @@ array([ 0.4, -0.3,  0.6])
 
 from ivrkit.vision.angles import METHODS, arm_points, closed_form_angles, joint_angles
 from ivrkit.vision.black import locate_black_spheres
-from ivrkit.vision.colours import COLOURS, HUE_BANDS, LabelledImage, classify, colour_mask
+from ivrkit.vision.colours import (COLOURS, HUE_BANDS, LabelledImage, classify, colour_mask,
+                                   image_scale)
 from ivrkit.vision.detection import Blob, blob, find_spheres, fit_circle, sphere_centre
 from ivrkit.vision.matching import TemplateMatch, match_templates, template_masks
 from ivrkit.vision.observe import Observation, observe
@@ -53,10 +59,10 @@ from ivrkit.vision.target import find_box, find_target, locate_box, locate_targe
 __all__ = [
     "COLOURS", "HUE_BANDS", "METHODS", "PARENTS", "Blob", "LabelledImage", "Observation",
     "TemplateMatch", "arm_points", "blob", "classify", "closed_form_angles", "colour_mask",
-    "find_box", "find_spheres", "find_target", "fit_circle", "intersect_rays", "joint_angles",
-    "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target", "match_templates",
-    "naive_reconstruction", "naive_scale", "observe", "sphere_centre", "template_masks",
-    "triangulate",
+    "find_box", "find_spheres", "find_target", "fit_circle", "image_scale", "intersect_rays",
+    "joint_angles", "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target",
+    "match_templates", "naive_reconstruction", "naive_scale", "observe", "sphere_centre",
+    "template_masks", "triangulate",
     # options 4.1 (joint 1 moving) and 4.3 (black joints)
     "all_joint_angles", "closed_form_branches", "dark_mask", "estimate_motion",
     "find_black_spheres", "locate_black_spheres", "mirror_branch", "observability",

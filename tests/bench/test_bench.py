@@ -12,6 +12,7 @@ import math
 import re
 import subprocess
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import pytest
@@ -133,6 +134,27 @@ def test_vision_meets_the_course_with_room_to_spare(quick):
         _below(rows, f"target RMSE {axis}", TARGET_RMSE_BOUND, "m")
     for name in ("spheres not located", "ticks without joint estimates", "target not located"):
         _below(rows, name, NOT_LOCATED_BOUND, "%")
+
+
+def test_vision_by_size_puts_400_px_next_to_800_px():
+    # Not in --quick: measured here directly, over 10 s at 1 Hz under both lights.
+    section = bench_accuracy.measure_sizes(sizes=(400, 800), seconds=10.0, rate=1.0)
+    assert section.key == "vision_sizes" and "vision_sizes" in bench.SECTIONS
+    assert "vision_sizes" in bench_cli.QUICK_SKIPS
+    names = [f"{name}, {size} px" for name, _, _ in bench_accuracy.SIZE_MEASURES
+             for size in (400, 800)]
+    rows = {row.name: asdict(row) for row in section.rows}
+    assert list(rows) == names, f"expected rows {names}, got {list(rows)}"
+    for size in (400, 800):
+        _below(rows, f"sphere 3-D error, median, {size} px", SPHERE_MEDIAN_BOUND, "m")
+        for j in (2, 3, 4):
+            _below(rows, f"joint {j} RMSE, {size} px", JOINT_RMSE_BOUND, "rad")
+            _below(rows, f"joint {j} max error, {size} px", JOINT_WORST_BOUND, "rad")
+        for axis in "xyz":
+            _below(rows, f"target RMSE {axis}, {size} px", TARGET_RMSE_BOUND, "m")
+        box = rows[f"box taken for the target, {size} px"]
+        assert box["value"] == 0, f"{size} px: the box was taken for the target: {box['note']}"
+        assert rows[f"vision per tick, median, {size} px"]["value"] > 0
 
 
 def test_fk_table_agrees_with_vision_and_the_simulator(quick):
