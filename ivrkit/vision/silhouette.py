@@ -57,6 +57,9 @@ MIN_ROUND = 0.4
 #: by at least MIN_DROP pixels. A disc falls to 0.87 and then to its links' half-width (at most
 #: 0.6 of a sphere's radius, more where two discs overlap); along a band's middle line it
 #: stays at the peak, give or take the pixel steps of a slanting band's edges.
+#: MIN_DROP, like the ring 1.5 px outside a disc and the outline bands of the circle fit, is
+#: a pixel step of a rasterised edge, the same at every image size, so it is not scaled with
+#: the image; the sizes of things (MIN_RADIUS, the coarse pass) are.
 MAX_SHOULDERS = {0.5: 0.9, 1.0: 0.9}
 MIN_DROP = 1.5
 
