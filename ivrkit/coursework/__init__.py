@@ -5,6 +5,8 @@
   (``python -m ivrkit release``);
 - :mod:`ivrkit.coursework.refresh` — the outputs nbval checks (``python -m ivrkit refresh``);
 - :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`;
+- :mod:`ivrkit.coursework.worlds` — the student's world: :func:`student_world` from the
+  notebook's ``STUDENT_ID`` and the course;
 - :mod:`ivrkit.coursework.stages` — the student's earlier stages reused by later notebooks
   (:func:`student_stage`);
 - :mod:`ivrkit.coursework.references` — the kit's stand-ins with the students' signatures, for
@@ -16,7 +18,7 @@
 - :mod:`ivrkit.coursework.pipeline` — the student's stages joined into the loop
   (:func:`~ivrkit.coursework.pipeline.joint_angle_observer`), for figures 1–3.
 
-This package lists the public names of the first five; the last four work with the vision and
+This package lists the public names of the first six; the last four work with the vision and
 the simulator, so they are imported where used (``from ivrkit.coursework import scenes``), and
 the instructor's side stays light.
 
@@ -32,12 +34,16 @@ from ivrkit.coursework.cells import (CODE_STUB, HIDDEN, MARKDOWN_STUB, SOLUTION,
 from ivrkit.coursework.release import (ReleaseResult, notebook_text, read_notebook, release,
                                        release_notebook, released_text)
 from ivrkit.coursework.stages import Stage, find_student_notebook, student_stage
+from ivrkit.coursework.worlds import (DEFAULT_COURSE, ID_NAME, check_student_id,
+                                      course_in_source, course_name, id_in_source,
+                                      student_world)
 from ivrkit.coursework.student import (CheckResult, TestResult, check_my_work, explain,
                                        find_notebook)
 
-__all__ = ["CODE_STUB", "HIDDEN", "MARKDOWN_STUB", "SOLUTION", "CheckResult", "ReleaseResult",
-           "Stage", "TestResult", "cell_points", "cell_role", "check_my_work",
-           "check_nbgrader_metadata", "describe_cell", "explain", "find_notebook",
-           "find_student_notebook", "full_source", "grade_id", "nbgrader_metadata",
-           "notebook_text", "python_source", "read_notebook", "release", "release_notebook",
-           "released_text", "split_regions", "student_source", "student_stage", "visible_source"]
+__all__ = ["CODE_STUB", "DEFAULT_COURSE", "HIDDEN", "ID_NAME", "MARKDOWN_STUB", "SOLUTION",
+           "cell_points", "cell_role", "check_my_work", "check_nbgrader_metadata",
+           "check_student_id", "CheckResult", "course_in_source", "course_name", "describe_cell", "explain",
+           "find_notebook", "find_student_notebook", "full_source", "grade_id", "id_in_source",
+           "nbgrader_metadata", "notebook_text", "python_source", "read_notebook", "release",
+           "release_notebook", "released_text", "ReleaseResult", "split_regions", "Stage",
+           "student_source", "student_stage", "student_world", "TestResult", "visible_source"]

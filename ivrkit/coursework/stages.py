@@ -14,6 +14,10 @@ each assignment in a folder of its own). A file matches when its name is the not
 (``02_reconstruction.ipynb``) or ends with it after a separator
 (``s1234_02_reconstruction.ipynb``).
 
+The earlier notebook runs in the world it is given (``world=``, the later notebook's own): its
+cells see ``world`` and ``STUDENT_ID`` as this notebook has them, never their own id cell, so
+that every stage of the pipeline works in the same student's world.
+
 >>> stage = student_stage("99_nowhere", "locate", reference=len, folder="/")
 >>> stage.mine, stage.label
 (False, "the kit's len (99_nowhere not found)")
@@ -28,6 +32,8 @@ from pathlib import Path
 
 from ivrkit.coursework.cells import cell_role
 from ivrkit.coursework.release import read_notebook
+from ivrkit.coursework.worlds import ID_NAME
+from ivrkit.world import World
 
 _SEPARATORS = "_-. "
 
@@ -110,7 +116,7 @@ def names_notebook(file_stem, stem):
     return file_stem.endswith(stem) and file_stem[-len(stem) - 1] in _SEPARATORS
 
 
-def student_stage(notebook, name, *, reference, folder=None):
+def student_stage(notebook, name, *, reference, folder=None, world=None):
     """Return the student's function ``name`` from their earlier ``notebook``, or ``reference``.
 
     Parameters
@@ -124,6 +130,9 @@ def student_stage(notebook, name, *, reference, folder=None):
         unfinished.
     folder : str or Path, optional
         Where the student's notebooks are (see :func:`find_student_notebook`).
+    world : ivrkit.World, optional
+        The world the earlier notebook's cells run in (its ``world`` and ``STUDENT_ID``);
+        :meth:`ivrkit.World.original` by default.
 
     Returns
     -------
@@ -136,21 +145,26 @@ def student_stage(notebook, name, *, reference, folder=None):
     """
     if not callable(reference):
         raise TypeError(f"reference must be callable, got {type(reference).__name__}")
+    if world is None:
+        world = World.original()
+    elif not isinstance(world, World):
+        raise TypeError(f"world must be an ivrkit.World, got {type(world).__name__}")
     path = find_student_notebook(notebook, folder)
     if path is None:
         return Stage(reference, name, False, f"{notebook} not found")
     stat = path.stat()
-    function, why = _load(str(path.resolve()), stat.st_mtime_ns, stat.st_size, name)
+    function, why = _load(str(path.resolve()), stat.st_mtime_ns, stat.st_size, name, world)
     if function is None:
         return Stage(reference, name, False, why)
     return Stage(function, name, True, why)
 
 
 @functools.lru_cache(maxsize=32)
-def _load(path, mtime, size, name):
+def _load(path, mtime, size, name, world):
     """``(function, why)`` from the notebook at ``path``; ``(None, why)`` if there is none."""
     nb = read_notebook(path)
-    namespace = {"__name__": f"student_{Path(path).stem}"}
+    namespace = {"__name__": f"student_{Path(path).stem}", "world": world,
+                 ID_NAME: world.student_id}
     defined_in = None
     for cell in nb.cells:
         if cell.cell_type != "code":

@@ -12,6 +12,8 @@ from pathlib import Path
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
 from ivrkit.grading import merge
+from ivrkit.coursework.worlds import binds_id
+from ivrkit.grading.identity import Identity, foreign_outputs, identify
 from ivrkit.grading.manual import apply_marks, manual_answers, read_marks
 from ivrkit.grading.report import (NotebookGrade, _atomic_write, write_feedback, write_gradebook,
                                    write_students)
@@ -34,6 +36,8 @@ _SUSPICIOUS = {
     r"\bexec\(|\beval\(|\bcompile\(": "runs code built at run time",
     r"\bthreading\b|\bThread\(": "starts threads",
     r"\.truth\(|getJointState|getLinkState|getBasePosition": "reads the simulator's truth",
+    r"\bWorld\b|student_world|for_student|object\.__setattr__":
+        "chooses or changes the world itself",
 }
 
 
@@ -173,6 +177,35 @@ def _ungraded(submission, notebook, message, tests=(), sandbox="none"):
                          sandbox=sandbox)
 
 
+def has_id_cell(solution):
+    """Whether a solution notebook has the student's id cell (``STUDENT_ID = ...``).
+
+    >>> has_id_cell({"cells": [{"cell_type": "code", "source": "STUDENT_ID = None"}]})
+    True
+    """
+    return any(cell.get("cell_type") == "code" and coursework.cell_role(cell) != "solution"
+               and binds_id(cell.get("source", "")) for cell in solution.get("cells", []))
+
+
+def grading_course(solution):
+    """Return the course a solution's worlds are seeded with: the one its world cell names.
+
+    The world cell (``world = student_world(STUDENT_ID, course="ivr")``) runs from the
+    solution in the grading kernel, so the grader's world and the kernel's agree; where no
+    cell names a course, :data:`ivrkit.coursework.DEFAULT_COURSE`.
+
+    >>> cell = {"cell_type": "code", "source": "world = student_world(STUDENT_ID, course='c1')"}
+    >>> grading_course({"cells": [cell]})
+    'c1'
+    """
+    for cell in solution.get("cells", []):
+        if cell.get("cell_type") == "code":
+            course = coursework.course_in_source(cell.get("source", ""))
+            if course is not None:
+                return coursework.course_name(course)
+    return coursework.course_name(None)
+
+
 def grade_submission(submission, solutions="solutions", *, timeout=300.0,
                      kernel_name="python3", sandbox="auto", limits=None):
     """Grade one submission: run it in a fresh kernel with its solution notebook's tests.
@@ -196,7 +229,9 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
     Returns
     -------
     NotebookGrade
-        ``graded`` is False when no solution matches or the grader itself failed.
+        ``graded`` is False when no solution matches or the grader itself failed. Its tests
+        ran in the world of the student the submission names (:mod:`ivrkit.grading.identity`);
+        ``world`` and ``world_key`` say which.
 
     Raises
     ------
@@ -231,16 +266,27 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
     # the grader's home, working folder and repository (hidden_paths adds those).
     walls = Sandbox(kind, limits or Limits(),
                     hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
+    identity = identify(submission, notebook, name)
+    world = coursework.student_world(None)
+    if has_id_cell(solution):  # only then do the notebook's world and the student's id matter
+        try:
+            world = coursework.student_world(identity.student_id,
+                                             course=grading_course(solution))
+        except ValueError as error:  # a course name that is not one: the instructor's to fix
+            return _ungraded(submission, name, f"no world to grade in: {error}", sandbox=kind)
+    else:
+        identity = Identity(identity.student_id, identity.source, identity.found)
     return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
-                           walls)
+                           walls, identity, world)
 
 
 def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
-                    walls):
+                    walls, identity, world):
     from ivrkit.grading.execute import execute  # nbclient and IPython load only when grading
     from ivrkit.grading.plan import assemble
 
-    plan = assemble(solution, notebook, solution_path.name)
+    plan = assemble(solution, notebook, solution_path.name, world=world)
+    world_flags = (*identity.flags, *foreign_outputs(notebook, plan.world))
     sources = [step.source for step in plan.steps if step.kind == "student"]
     with tempfile.TemporaryDirectory(prefix="ivrkit-grade-") as scratch:
         folder = Path(scratch) / (submission.resolve().parent.name or "submission")
@@ -255,9 +301,11 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
                              sandbox=walls.kind)
     tests, notes = score(plan, outcomes, timeout=timeout,
                          limits=walls.limits if walls.kind != "none" else None)
-    return NotebookGrade(str(submission), solution_path.stem, tests, notes, flags(sources),
-                         answers=manual_answers(solution), option=is_option(solution),
-                         sandbox=walls.kind)
+    return NotebookGrade(str(submission), solution_path.stem, tests, notes,
+                         (*world_flags, *flags(sources)), answers=manual_answers(solution),
+                         option=is_option(solution), sandbox=walls.kind,
+                         student_id=identity.student_id, world=plan.world.name,
+                         world_key=plan.world.key)
 
 
 def _grade_one(arguments):
@@ -366,8 +414,8 @@ def _summary(grades):
         if not grade.graded:
             lines.append(f"{grade.submission}: NOT GRADED: {'; '.join(grade.notes)}")
             continue
-        lines.append(f"{grade.submission} [{grade.notebook}]: {grade.score:g} / "
-                     f"{grade.max_score:g}")
+        lines.append(f"{grade.submission} [{grade.notebook}, world {grade.world}]: "
+                     f"{grade.score:g} / {grade.max_score:g}")
         lines += [f"    {test.name}: {test.message}" for test in grade.tests if not test.passed]
         lines += [f"    flag: {flag}" for flag in grade.flags]
     return "\n".join(lines)
@@ -394,7 +442,7 @@ def run(args):
         return 2
     print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
     grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel, sandbox=kind, limits=limits)
+                   kernel_name=args.kernel, sandbox=kind, limits=limits, course=args.course)
     return write_results(grades, args)
 
 

@@ -73,12 +73,19 @@ def grade_from_dict(data, where="grade"):
     grade = NotebookGrade(data["submission"], data["notebook"], tuple(tests),
                           tuple(map(str, data["notes"])), tuple(map(str, data["flags"])),
                           graded=data["graded"], answers=tuple(answers),
-                          option=bool(data.get("option", False)), sandbox=data["sandbox"])
+                          option=bool(data.get("option", False)), sandbox=data["sandbox"],
+                          student_id=_optional_str(data.get("student_id")),
+                          world=str(data.get("world") or ""),
+                          world_key=str(data.get("world_key") or ""))
     for name, total in (("score", grade.score), ("max_score", grade.max_score)):
         if not math.isclose(data[name], total, abs_tol=1e-9):
             raise ValueError(f"{where}: {name} {data[name]!r} is not the sum of its tests' "
                              f"points ({total:g})")
     return grade
+
+
+def _optional_str(value):
+    return None if value is None else str(value)
 
 
 def _read(path):

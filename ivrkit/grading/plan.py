@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 from ivrkit import coursework
 from ivrkit.coursework import python_source
+from ivrkit.coursework.worlds import ID_NAME, binds_id
 from ivrkit.grading import kernel
+from ivrkit.world import World
 
 # What a graded function may not call itself: the simulator's ground truth.
 TRUTH_READERS = ("ivrkit.sim:Sim.truth", "ivrkit.sim:Sim.segmentation",
@@ -51,10 +53,15 @@ class Step:
 
 @dataclass(frozen=True)
 class Plan:
-    """A grading notebook: its steps, and the tests as ``((grade_id, points), ...)``."""
+    """A grading notebook: its steps, and the tests as ``((grade_id, points), ...)``.
+
+    ``world`` is the :class:`ivrkit.World` its tests run in: the one given to :func:`assemble`
+    when the solution has an id cell (``STUDENT_ID = ...``), else the original.
+    """
 
     steps: tuple
     tests: tuple
+    world: object = None
 
     def __repr__(self):
         return f"Plan({len(self.steps)} steps, {len(self.tests)} tests)"
@@ -189,7 +196,7 @@ def _classify(submission, solution_roles, instructor_sources):
     return answers, extras
 
 
-def assemble(solution, submission, notebook_name="notebook"):
+def assemble(solution, submission, notebook_name="notebook", *, world=None):
     """Return the :class:`Plan` that grades ``submission`` against ``solution``.
 
     Parameters
@@ -198,6 +205,11 @@ def assemble(solution, submission, notebook_name="notebook"):
         The solution notebook (the source of every test) and the student's notebook.
     notebook_name : str
         The solution's name, for messages.
+    world : ivrkit.World, optional
+        The world to grade in (the grader's choice, from the student's id); the original by
+        default. The solution's id cell (``STUDENT_ID = None``) is replaced by the grader's
+        id, and before every test the grader checks that the instructor's
+        ``world`` is still that world (:func:`world_check`).
 
     Raises
     ------
@@ -264,7 +276,50 @@ def assemble(solution, submission, notebook_name="notebook"):
                  len(steps))
     steps.insert(first, Step("guard", _guard_source(guard, imports, student_names, answers_of),
                              "the grader's set-up"))
-    return Plan(tuple(_finish(steps, first, guard)), tuple(tests))
+    world = World.original() if world is None else world
+    if not any(step.kind == "instructor" and binds_id(step.source) for step in steps):
+        world = World.original()  # a notebook without an id cell runs in the original world
+    else:
+        steps = _in_world(steps, world)
+    return Plan(tuple(_finish(steps, first, guard)), tuple(tests), world)
+
+
+def id_source(world):
+    """Return the code the grader runs in place of the solution's id cell, for ``world``.
+
+    >>> id_source(World.original())
+    'STUDENT_ID = None'
+    """
+    return f"{ID_NAME} = {world.student_id!r}"
+
+
+def world_check(world):
+    """Return the code, run after each restore, that fails if ``world`` is not the graded one.
+
+    The guard has put the instructor's ``world`` back by then; this catches a world object
+    changed in place (``object.__setattr__`` on a frozen dataclass).
+
+    >>> "RuntimeError" in world_check(World.original())
+    True
+    """
+    return (f"if 'world' in dir() and (world.key, world.name) != ({world.key!r}, "
+            f"{world.name!r}):\n"
+            f"    raise RuntimeError('the world the tests run in was changed: expected "
+            f"{world.name} (key {world.key}), got ' + str(world.name) + ' (key ' + "
+            f"str(world.key) + '); your code must not change the notebook\\'s world')")
+
+
+def _in_world(steps, world):
+    out = []
+    for step in steps:
+        if step.kind == "instructor" and binds_id(step.source):
+            step = Step("instructor", id_source(world), step.label,
+                        names=tuple(sorted({*step.names, ID_NAME})))
+        elif step.kind == "restore":
+            step = Step("restore", f"{step.source}\n{world_check(world)}", step.label,
+                        step.test, step.part, step.nonce, step.names)
+        out.append(step)
+    return out
 
 
 def _guard_source(guard, imports, student_names, answers_of):

@@ -28,6 +28,9 @@ class NotebookGrade:
     true}``): a student's course total counts the best of their options (:func:`students_text`).
     ``sandbox`` says where its kernel ran: ``"bubblewrap"``, or ``"none"`` (as the grader's
     user, with all that user can reach; see :mod:`ivrkit.grading.sandbox`).
+    ``student_id`` is the id the grader found (:mod:`ivrkit.grading.identity`), None when
+    none; ``world`` and ``world_key`` the name and key of the :class:`ivrkit.World` its
+    tests ran in (empty when it was not graded).
     """
 
     submission: str
@@ -39,11 +42,14 @@ class NotebookGrade:
     answers: tuple = ()
     option: bool = False
     sandbox: str = "none"
+    student_id: str | None = None
+    world: str = ""
+    world_key: str = ""
 
     @property
     def student(self):
-        """The student, from the submission's file or folder name."""
-        return student_of(self.submission, self.notebook)
+        """The student: the id the grader found, else from the submission's file or folder."""
+        return self.student_id or student_of(self.submission, self.notebook)
 
     @property
     def score(self):
@@ -88,7 +94,9 @@ class NotebookGrade:
                 "answers": [answer.to_dict() for answer in self.answers],
                 "manual_score": self.manual_score, "manual_max": self.manual_max,
                 "total": self.total, "total_max": self.total_max, "option": self.option,
-                "notes": list(self.notes), "flags": list(self.flags), "sandbox": self.sandbox}
+                "notes": list(self.notes), "flags": list(self.flags), "sandbox": self.sandbox,
+                "student_id": self.student_id, "world": self.world,
+                "world_key": self.world_key}
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -138,13 +146,14 @@ def gradebook_text(grades):
     >>> grade = NotebookGrade("s1_01_x.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),),
     ...                       answers=(ManualMark("answer_b", 2.0),))
     >>> print(gradebook_text([grade]).strip())
-    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox
-    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4,none
+    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox,world,world_key
+    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4,none,,
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["submission", "student", "notebook", *columns, *TOTALS, "sandbox"])
+    writer.writerow(["submission", "student", "notebook", *columns, *TOTALS, "sandbox", "world",
+                     "world_key"])
     for grade in grades:
         points = {f"{grade.notebook}:{test.name}": f"{test.points:g}" for test in grade.tests}
         points |= {f"{grade.notebook}:{answer.name}":
@@ -153,7 +162,7 @@ def gradebook_text(grades):
         totals = [f"{getattr(grade, name):g}" for name in TOTALS]
         writer.writerow([grade.submission, grade.student, grade.notebook,
                          *(points.get(column, "") for column in columns), *totals,
-                         grade.sandbox])
+                         grade.sandbox, grade.world, grade.world_key])
     return out.getvalue()
 
 
@@ -224,7 +233,12 @@ def feedback_text(grade):
                   f"{grade.manual_max:g}**{waiting}; total **{grade.total:g} / "
                   f"{grade.total_max:g}**")
     lines = [f"# Feedback on {grade.notebook or 'your notebook'}", "",
-             f"Submission: `{grade.submission}`", "", score, ""]
+             f"Submission: `{grade.submission}`", ""]
+    if grade.world:
+        lines += [f"Graded in the world `{grade.world}` (key `{grade.world_key}`)"
+                  + (f", as student `{grade.student_id}`" if grade.student_id else
+                     ": no student id was found") + ".", ""]
+    lines += [score, ""]
     if grade.tests:
         lines += ["| test | points | result |", "|---|---|---|"]
         for test in grade.tests:

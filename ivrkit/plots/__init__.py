@@ -16,6 +16,7 @@ matplotlib is imported when this package is, never by ``import ivrkit``.
 """
 
 from ivrkit.plots.control import (
+                                  angle_label,
                                   animate_run,
                                   fk_table_html,
                                   plot_clearance,
@@ -26,6 +27,7 @@ from ivrkit.plots.control import (
 from ivrkit.plots.series import (
                                   CAMERA_TITLES,
                                   as_gif,
+                                  mark_world,
                                   plot_joints,
                                   plot_xyz,
                                   rqt_plot,
@@ -48,7 +50,8 @@ from ivrkit.plots.vision import (
 )
 
 __all__ = [
-    "CAMERA_TITLES", "PART_COLOURS", "animate_run", "as_gif", "error_table_html", "fk_table_html",
+    "CAMERA_TITLES", "PART_COLOURS", "angle_label", "animate_run", "as_gif", "error_table_html",
+    "fk_table_html", "mark_world",
     "plot_clearance", "plot_error_against", "plot_errors", "plot_joint_estimates", "plot_joints",
     "plot_joints_against_bar", "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot",
     "shade_unreachable", "show_cameras", "show_centres", "show_detections", "show_labels",

@@ -25,6 +25,26 @@ from ivrkit.workspace import workspace_distance
 _UNREACHABLE = {"color": "#f0c0c0", "alpha": 0.5, "lw": 0}
 
 
+def angle_label(angle):
+    """Return how the FK table shows a joint angle: ``"π/2"`` for multiples of π/2, else 3 digits.
+
+    Parameters
+    ----------
+    angle : float, radians
+
+    Returns
+    -------
+    str
+
+    >>> [angle_label(a) for a in (np.pi / 2, -np.pi, 0.5, 1.0, 0.123456)]
+    ['π/2', '-π', '0.5', '1', '0.123']
+    """
+    n = round(angle / (np.pi / 2))
+    if n and abs(angle - n * np.pi / 2) < 1e-9:
+        return ("-" if n < 0 else "") + {1: "π/2", 2: "π"}.get(abs(n), f"{abs(n)}π/2")
+    return f"{angle:.3g}"
+
+
 def fk_table_html(q_labels, vision, fk, *, caption=None):
     """Return the report's figure 5 as an HTML table: vision vs FK end effector.
 

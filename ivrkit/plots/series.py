@@ -233,3 +233,25 @@ def as_gif(anim, *, fps=8):
         path = Path(folder) / "animation.gif"
         anim.save(path, writer=PillowWriter(fps=fps))
         return Image(data=path.read_bytes(), format="gif")
+
+
+def mark_world(world, fig=None):
+    """Write which world a figure shows in its bottom right corner: ``world s1234567@ivr``.
+
+    Parameters
+    ----------
+    world : ivrkit.World
+    fig : matplotlib.figure.Figure, optional
+        The current figure by default.
+
+    Returns
+    -------
+    matplotlib.text.Text
+
+    >>> from ivrkit import World
+    >>> mark_world(World.original()).get_text()
+    'world original'
+    """
+    fig = plt.gcf() if fig is None else fig
+    return fig.text(0.995, 0.005, f"world {world.name}", ha="right", va="bottom", fontsize=8,
+                    color="0.4")
