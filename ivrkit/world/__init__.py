@@ -1,0 +1,23 @@
+"""The world a student works in: the motions, paths, light and configurations a course may vary.
+
+The modules, in the order a world is made:
+
+- :mod:`ivrkit.world.parts` — its parts, each callable in time: :class:`JointSignals`,
+  :class:`Orbit`, :class:`LightSweep`;
+- :mod:`ivrkit.world.invariants` — what every world must satisfy, measured with margins
+  (:func:`world_invariants`), and the cheap kinematic loop that predicts whether avoiding the
+  box matters (:func:`kinematic_follow`);
+- :mod:`ivrkit.world.draw` — the ranges a student's world is drawn from, and the drawing;
+- :mod:`ivrkit.world.model` — :class:`World`, with :meth:`World.original` (the report's world,
+  the default everywhere) and :meth:`World.for_student` (a seeded variant).
+
+This package lists their public names.
+
+>>> World.original().name
+'original'
+"""
+
+from ivrkit.world.model import REPORT_CONFIGURATIONS, World
+from ivrkit.world.parts import JointSignals, LightSweep, Orbit
+
+__all__ = ["REPORT_CONFIGURATIONS", "JointSignals", "LightSweep", "Orbit", "World"]

@@ -1,0 +1,259 @@
+"""The ranges a student's world is drawn from, and the drawing, redrawn until the invariants hold.
+
+Every draw takes numbers from one ``numpy.random.Generator`` (seeded by
+:meth:`ivrkit.World.for_student` from a SHA-256 of the course and the student's id), part by
+part, and a part that breaks an invariant of :mod:`ivrkit.world.invariants` is drawn again from
+the same generator, so the same seed always ends at the same world. The ranges keep the
+assignment's character (the report's world is inside or at the edge of each):
+
+- :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2–4 swing 60–100 % of their ±π/2 limits
+  with periods of 12–40 s, starting at q = 0 (phases 0, the known start of option 4.1); option
+  4.1's joint 1 swings 70–100 % of ±π;
+- :data:`TARGET_CENTRE`, :data:`TARGET_RADII`, :data:`TARGET_PERIODS`: the target circles a
+  centre about 4 m above the shoulder on a tilted ellipse of 2–3 m, in 20–40 s: mostly
+  reachable, dipping into the workspace's hollow for part of its period, like the original;
+- the box is placed where it matters (:func:`draw_box`): on a path that rides alongside link 2
+  or 3 for a while as the arm follows the target, so that without avoidance the link passes
+  close, and the null-space term (which swings the elbow about the shoulder–end-effector
+  axis) can give way;
+- :data:`LIGHT_MEANS`, :data:`LIGHT_PERIODS`: the ambient light sweeps ±0.2–0.35 about
+  0.3–0.5 every 6–20 s (the original: 0.1–0.7 every 10 s);
+- the ten configurations: six with joint 1 in ±1.2 rad and joints 2–4 at 0.3–1.2 rad of either
+  sign, four with joint 1 at π/2, π, −π/2 and −π and joint 2 near its limit, as in the report.
+
+>>> rng = np.random.default_rng(0)
+>>> signals = draw_signals(rng)
+>>> signals.amplitudes[0], min(signals.periods[1:]) >= 12.0
+(0.0, True)
+"""
+
+import math
+
+import numpy as np
+
+from ivrkit import geometry, kinematics
+from ivrkit.clearance import BOX_HALF_SIZE
+from ivrkit.world import invariants
+from ivrkit.world.parts import JointSignals, LightSweep, Orbit
+from ivrkit.world.predict import kinematic_follow
+
+#: Joints 2–4's amplitudes as fractions of their limit π/2; option 4.1's joint 1's of π.
+JOINT_AMPLITUDES = (0.6, 1.0)
+JOINT1_AMPLITUDES = (invariants.JOINT1_SWEEP, 1.0)
+#: Joint periods, s.
+PERIODS = invariants.PERIODS
+#: The target's path: centre (x, y, z ranges, m), semi-axes (m), vertical tilt (m), period (s).
+TARGET_CENTRE = ((-1.0, 1.0), (-1.0, 1.0), (6.0, 7.0))
+TARGET_RADII = (2.0, 3.0)
+TARGET_TILT = (-1.2, 1.2)
+TARGET_PERIODS = (20.0, 40.0)
+#: When the box meets the arm (s), how far along links 2/3 (0 the shoulder, 1 the elbow,
+#: 2 the end effector), the gap between link and box surfaces there (m) and the box path's
+#: other semi-axis (m).
+BOX_MEETING = (7.0, 14.0)
+BOX_ALONG = (0.5, 1.4)
+BOX_GAP = (0.0, 0.2)
+BOX_RADII = (0.3, 1.2)
+#: The light's mean, amplitude (at most what keeps it in the invariants' range) and period (s).
+LIGHT_MEANS = (0.3, 0.5)
+LIGHT_AMPLITUDES = (0.2, 0.35)
+LIGHT_PERIODS = invariants.LIGHT_PERIODS
+#: Give up after this many draws of one part (a bug, not bad luck: parts pass within a few).
+MAX_DRAWS = 200
+
+_HALF_PI = math.pi / 2
+
+
+def draw_signals(rng):
+    """Task 2.1's joint signals: joint 1 at 0, joints 2–4 on sinusoids from q = 0.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    JointSignals
+        Redrawn until :func:`ivrkit.world.invariants.signal_invariants` hold.
+
+    >>> draw_signals(np.random.default_rng(1)).phases
+    (0.0, 0.0, 0.0, 0.0)
+    """
+    return _until(rng, _signals, lambda s: invariants.signal_invariants(s, "sinusoidal_joints"))
+
+
+def _signals(rng):
+    amplitudes = _HALF_PI * rng.uniform(*JOINT_AMPLITUDES, 3) * rng.choice([-1.0, 1.0], 3)
+    return JointSignals((0.0, *amplitudes), (1.0, *rng.uniform(*PERIODS, 3)))
+
+
+def draw_joint1(rng, signals):
+    """Option 4.1's signals: ``signals`` with joint 1 swinging most of ±π.
+
+    >>> draw_joint1(np.random.default_rng(1), draw_signals(np.random.default_rng(1))).amplitudes[0] != 0
+    True
+    """
+    def draw(rng):
+        amplitude = math.pi * rng.uniform(*JOINT1_AMPLITUDES) * rng.choice([-1.0, 1.0])
+        return JointSignals((amplitude, *signals.amplitudes[1:]),
+                            (rng.uniform(*PERIODS), *signals.periods[1:]))
+    return _until(rng, draw, lambda s: invariants.signal_invariants(s, "joint1_moving"))
+
+
+def draw_target(rng):
+    """The target's path: a tilted ellipse about 4 m above the shoulder.
+
+    Returns
+    -------
+    Orbit
+        Redrawn until the target's own path invariants hold (in the images, off the floor and
+        the base, out of reach for 5–40 % of its period).
+
+    >>> bool(draw_target(np.random.default_rng(2)).period >= 20.0)
+    True
+    """
+    return _until(rng, _target, lambda orbit: [
+        i for i in invariants.path_invariants(orbit, orbit) if i.name.startswith("target:")])
+
+
+def _target(rng):
+    centre = [rng.uniform(*span) for span in TARGET_CENTRE]
+    radii = np.sort(rng.uniform(*TARGET_RADII, 2))[::-1]
+    azimuth = rng.uniform(0, 2 * math.pi)
+    cosine = radii[0] * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+    sine = radii[1] * np.array([-math.sin(azimuth), math.cos(azimuth), 0.0])
+    sine[2] = rng.uniform(*TARGET_TILT)
+    return Orbit(centre, cosine, sine, rng.uniform(*TARGET_PERIODS), rng.uniform(0, 2 * math.pi))
+
+
+def draw_box(rng, target):
+    """The box's path, placed where links 2 and 3 pass while the arm follows ``target``.
+
+    The arm's motion without avoidance does not depend on the box, so it is predicted once
+    (:func:`ivrkit.world.predict.kinematic_follow`). Each draw then picks a time ``t*`` and a
+    point on link 2 or 3 near the elbow, and puts the box there, a small gap off the link on
+    the side the null space moves it: along :math:`a \\times (p - s)`, the point's velocity
+    when the arm turns about the axis :math:`a` from the shoulder :math:`s` to the end
+    effector (the one motion that leaves the end effector still). The box's orbit has the
+    target's period and passes through that place at ``t*`` with the point's velocity, so the
+    two move together for a while. A draw is kept if every path invariant and the predicted
+    avoidance invariants hold.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    target : Orbit
+
+    Returns
+    -------
+    Orbit or None
+        None if no draw passed (the caller draws another target).
+    """
+    plain = kinematic_follow(target, target, seconds=invariants.APPROACH_WINDOW[1])
+    for _ in range(MAX_DRAWS // 10):
+        box = _box(rng, target, plain)
+        if box is None:
+            continue
+        found = invariants.path_invariants(target, box)
+        if all(i.holds for i in found) and all(
+                i.holds for i in invariants.avoidance_invariants(target, box, plain=plain)):
+            return box
+    return None
+
+
+def _box(rng, target, plain):
+    tick = int(np.searchsorted(plain.t, rng.uniform(*BOX_MEETING)))
+    along = rng.uniform(*BOX_ALONG)
+    side = rng.choice([-1.0, 1.0])
+    gap, other = rng.uniform(*BOX_GAP), rng.uniform(*BOX_RADII)
+    theta, spin = rng.uniform(0, 2 * math.pi), rng.uniform(0, 2 * math.pi)
+    point, velocity, radius = _link_point(plain.q, tick, along, plain.t[1] - plain.t[0])
+    spheres = kinematics.joint_positions(plain.q[tick], check=False)
+    axis = spheres["red"] - spheres["blue"]
+    swing = np.cross(axis / np.linalg.norm(axis), point - spheres["blue"])
+    if np.linalg.norm(swing) < 0.3:  # the arm is nearly straight: the null space cannot help
+        return None
+    direction = side * swing / np.linalg.norm(swing)
+    centre = point + direction * (radius + np.abs(direction) @ BOX_HALF_SIZE + gap)
+    b = velocity * target.period / (2 * math.pi)
+    normal = np.cross(b, [math.cos(spin), math.sin(spin), 0.3])
+    if np.linalg.norm(normal) < 1e-9:
+        return None
+    a = other * normal / np.linalg.norm(normal)
+    phase = theta - 2 * math.pi * plain.t[tick] / target.period
+    cosine, sine = a * math.cos(theta) - b * math.sin(theta), a * math.sin(theta) + b * math.cos(
+        theta)
+    return Orbit(centre - a, cosine, sine, target.period, phase % (2 * math.pi))
+
+
+def _link_point(q, tick, along, dt):
+    """Position (3,) and velocity (3,) of the point ``along`` links 2–3, and that link's radius."""
+    def at(k):
+        spheres = kinematics.joint_positions(q[k], check=False)
+        if along <= 1:
+            return spheres["blue"] + along * (spheres["green"] - spheres["blue"])
+        return spheres["green"] + (along - 1) * (spheres["red"] - spheres["green"])
+    before, after = max(tick - 1, 0), min(tick + 1, len(q) - 1)
+    velocity = (at(after) - at(before)) / (dt * max(after - before, 1))
+    return at(tick), velocity, geometry.LINK_RADII[1 if along <= 1 else 2]
+
+
+def draw_light(rng):
+    """The ``"varying"`` light's sweep.
+
+    >>> sweep = draw_light(np.random.default_rng(3))
+    >>> bool(0.05 <= sweep.low and sweep.high <= 0.8)
+    True
+    """
+    def draw(rng):
+        mean = rng.uniform(*LIGHT_MEANS)
+        amplitude = min(rng.uniform(*LIGHT_AMPLITUDES), mean - invariants.LIGHT_RANGE[0],
+                        invariants.LIGHT_RANGE[1] - mean)
+        return LightSweep(mean, amplitude, rng.uniform(*LIGHT_PERIODS), rng.uniform(0, 2 * math.pi))
+    return _until(rng, draw, invariants.light_invariants)
+
+
+def draw_configurations(rng, target):
+    """Ten configurations for notebook 05's table: six general, four turned as in the report.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    target : Orbit
+        The target's path (its position at t = 0 may hide a sphere).
+
+    Returns
+    -------
+    tuple of 10 (4,) tuples, radians
+        Each redrawn until it keeps every sphere above the floor and visible enough
+        (:func:`ivrkit.world.invariants.configuration_invariants`).
+
+    >>> rows = draw_configurations(np.random.default_rng(4), draw_target(np.random.default_rng(4)))
+    >>> len(rows), sorted(abs(round(q[0], 4)) for q in rows[6:])
+    (10, [1.5708, 1.5708, 3.1416, 3.1416])
+    """
+    turns = (_HALF_PI, math.pi, -_HALF_PI, -math.pi)
+
+    def general(rng):
+        rest = rng.uniform(0.3, 1.2, 3) * rng.choice([-1.0, 1.0], 3)
+        return (rng.uniform(-1.2, 1.2), *rest)
+
+    def turned(turn):
+        def draw(rng):
+            near_limit = _HALF_PI * rng.uniform(0.8, 1.0) * rng.choice([-1.0, 1.0])
+            return (turn, near_limit, *(rng.uniform(0.05, 1.0, 2) * rng.choice([-1.0, 1.0], 2)))
+        return draw
+
+    def check(q):
+        return invariants.configuration_invariants([q], target)
+    rows = [_until(rng, general, check) for _ in range(6)]
+    rows += [_until(rng, turned(turn), check) for turn in turns]
+    return tuple(tuple(float(x) for x in q) for q in rows)
+
+
+def _until(rng, draw, check):
+    for _ in range(MAX_DRAWS):
+        value = draw(rng)
+        if all(i.holds for i in check(value)):
+            return value
+    raise RuntimeError(f"no draw of {draw.__name__} passed its invariants in {MAX_DRAWS} tries")

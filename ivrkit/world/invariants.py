@@ -1,0 +1,393 @@
+"""What every world must satisfy, measured with its margin; and the loop that predicts avoidance.
+
+A world keeps the assignment's character if its motions, paths, light and table pass the checks
+below. Each check is an :class:`Invariant`: a named value, the bound it must keep and the
+margin by which it keeps it, so tests and the benchmark can assert and print them.
+
+- **joint signals** start at q = 0, keep every sphere at least :data:`FLOOR_MARGIN` above the
+  floor over :data:`SIGNAL_HORIZON` seconds, and have periods in :data:`PERIODS`; option 4.1's
+  joint 1 sweeps at least :data:`JOINT1_SWEEP` of ±π;
+- **target and box** stay inside both 800 px images by :data:`IMAGE_MARGIN` pixels, never
+  overlap each other in either image, and stay clear of the floor and the arm's base; the
+  target is out of the reachable workspace (:func:`ivrkit.workspace.workspace_distance`) for
+  part of its period, :data:`UNREACHABLE`, no more;
+- **avoidance matters**: following the target without avoidance, links 2 and 3 come within
+  :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
+  least :data:`NULLSPACE_GAIN` and tracks as well. Both are predicted by
+  :func:`kinematic_follow`, the kit's control law on a perfect arm and perfect estimates;
+- **configurations** keep every sphere above the floor and each sphere visible, in at least
+  one camera, by :data:`VISIBLE` of its disc (ray-cast against the arm's spheres and links);
+- **light** sweeps within :data:`LIGHT_RANGE` with a period in :data:`LIGHT_PERIODS`.
+
+Positions in metres (world frame), times in simulated seconds, pixels of the 800 px cameras.
+
+>>> from ivrkit.world import World
+>>> floor = signal_invariants(World.original().sinusoidal_joints, "sinusoidal_joints")[1]
+>>> floor.name, round(floor.value, 3)   # the report's arm dips 9 cm under the base disc's plane
+('sinusoidal_joints: lowest sphere above the floor', -0.095)
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ivrkit import geometry, kinematics
+from ivrkit.camera import default_cameras
+from ivrkit.clearance import BOX_HALF_SIZE
+from ivrkit.workspace import workspace_distance
+from ivrkit.world import predict
+
+#: The floor: the plane of the white base disc, under the yellow sphere (z = -0.7), m.
+FLOOR = -geometry.SPHERE_RADII["yellow"]
+#: The blue, green and red spheres' bottoms (and the target's and box's) stay this far above
+#: the floor, m.
+FLOOR_MARGIN = 0.1
+#: How long the joint signals are checked for, s (they are not periodic as a whole; the
+#: notebooks record 20-30 s).
+SIGNAL_HORIZON = 60.0
+#: Joint periods, s: slow enough to track, fast enough that 20 s show a good part of each.
+PERIODS = (12.0, 40.0)
+#: Option 4.1's joint 1 amplitude, at least this fraction of π.
+JOINT1_SWEEP = 0.7
+#: Pixels between an object's outline and the image's edge (800 px images).
+IMAGE_MARGIN = 40.0
+#: Fraction of the target's period it spends out of reach: (at least, at most; the report's
+#: target is out of reach 45 % of the time).
+UNREACHABLE = (0.05, 0.5)
+#: Closest approach of links 2/3 to the box without avoidance, at most, m.
+CLOSE_APPROACH = 0.3
+#: What the null-space term must add to that closest approach, at least, m.
+NULLSPACE_GAIN = 0.3
+#: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
+TRACKING_SLACK = 0.05
+#: The time span whose closest approach counts, s: after the arm has caught the target and
+#: within notebook 07's 20 s runs.
+APPROACH_WINDOW = (4.0, 20.0)
+#: How much the target's and the box's outlines (the box's as the disc of its half-diagonal)
+#: may overlap in an image, px: a sliver, never enough to hide the target.
+IMAGE_OVERLAP = 10.0
+#: Fraction of a sphere's disc that must show in at least one camera, per configuration.
+VISIBLE = 0.3
+#: The light's coefficient stays within this, and its period within :data:`LIGHT_PERIODS`, s.
+LIGHT_RANGE = (0.05, 0.8)
+LIGHT_PERIODS = (6.0, 20.0)
+
+_CAMERAS = default_cameras(800)
+_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+_RADII = np.array([geometry.SPHERE_RADII[c] for c in geometry.SPHERE_COLOURS])
+# The box's outline as a disc: its half-diagonal in the cameras' (vertical) image planes.
+_BOX_RADIUS = float(np.hypot(BOX_HALF_SIZE[0], BOX_HALF_SIZE[2]))
+
+
+@dataclass(frozen=True)
+class Invariant:
+    """One measured property of a world and the bound it must keep.
+
+    Attributes
+    ----------
+    name : str
+    value : float
+        What was measured (its unit in ``unit``).
+    bound : float
+        The requirement: ``value >= bound`` if ``at_least``, else ``value <= bound``.
+    at_least : bool
+    unit : str
+
+    >>> Invariant("x", 0.5, 0.3, True, "m").margin
+    0.2
+    """
+
+    name: str
+    value: float
+    bound: float
+    at_least: bool
+    unit: str = ""
+
+    @property
+    def margin(self):
+        """How far inside its bound the value is (negative: the invariant is broken)."""
+        return round(self.value - self.bound if self.at_least else self.bound - self.value, 12)
+
+    @property
+    def holds(self):
+        """Whether the value keeps its bound."""
+        return self.margin >= 0
+
+    def __repr__(self):
+        sign = ">=" if self.at_least else "<="
+        return (f"Invariant({self.name}: {self.value:.4g} {sign} {self.bound:.4g} {self.unit}, "
+                f"margin {self.margin:.3g})")
+
+
+def signal_invariants(signals, name):
+    """The invariants of one set of joint signals (task 2.1's or option 4.1's).
+
+    Parameters
+    ----------
+    signals : ivrkit.world.JointSignals
+    name : str
+        ``"sinusoidal_joints"`` or ``"joint1_moving"`` (4.1's adds the sweep of joint 1).
+
+    Returns
+    -------
+    list of Invariant
+        The start at q = 0 (rad), the lowest sphere's bottom over :data:`SIGNAL_HORIZON` (m),
+        the shortest and longest period (s), and for ``"joint1_moving"`` joint 1's amplitude as
+        a fraction of π.
+
+    >>> from ivrkit.world import World
+    >>> [i.holds for i in signal_invariants(World.original().joint1_moving, "joint1_moving")]
+    [True, False, True, True, True]
+    """
+    t = np.arange(0.0, SIGNAL_HORIZON, 0.05)
+    lowest = float(np.min(_sphere_heights(signals(t))))
+    moving = [p for a, p in zip(signals.amplitudes, signals.periods) if a != 0]
+    found = [
+        Invariant(f"{name}: start at q = 0", float(np.max(np.abs(signals(0.0)))), 0.0, False,
+                  "rad"),
+        Invariant(f"{name}: lowest sphere above the floor", lowest, FLOOR_MARGIN, True, "m"),
+        Invariant(f"{name}: shortest period", min(moving), PERIODS[0], True, "s"),
+        Invariant(f"{name}: longest period", max(moving), PERIODS[1], False, "s"),
+    ]
+    if name == "joint1_moving":
+        found.append(Invariant(f"{name}: joint 1's sweep, fraction of π",
+                               abs(signals.amplitudes[0]) / np.pi, JOINT1_SWEEP, True))
+    return found
+
+
+def _sphere_heights(q):
+    """``(n, 3)`` height of the blue, green and red spheres' bottoms above the floor, m."""
+    points = kinematics.joint_positions(q, check=False)
+    return (np.stack([points[c][:, 2] for c in geometry.SPHERE_COLOURS[1:]], axis=1)
+            - _RADII[1:] - FLOOR)
+
+
+def path_invariants(target, box):
+    """The invariants of the target's and the box's paths, sampled over one period of each.
+
+    Parameters
+    ----------
+    target, box : ivrkit.world.Orbit
+
+    Returns
+    -------
+    list of Invariant
+        Each object's smallest margin to the image edges (px, both cameras), the smallest gap
+        between their outlines in either image (px), the lowest point of each (m), the target's
+        distance from the base and link 1 (m), and the fraction of its period out of reach.
+
+    >>> from ivrkit.world import World
+    >>> world = World.original()
+    >>> all(i.holds for i in path_invariants(world.target_position, world.box_position))
+    True
+    """
+    period = max(target.period, box.period)
+    t = np.linspace(0.0, period, 721)
+    p, b = target(t), box(t)
+    found = []
+    for label, points, radius in (("target", p, geometry.TARGET_RADIUS), ("box", b, _BOX_RADIUS)):
+        edge = min(float(np.min(_edge_margin(camera, points, radius))) for camera in _CAMERAS)
+        found.append(Invariant(f"{label}: inside both images", edge, IMAGE_MARGIN, True, "px"))
+    gap = min(float(np.min(_image_gap(camera, p, b))) for camera in _CAMERAS)
+    found.append(Invariant("target and box apart in both images", gap, -IMAGE_OVERLAP, True,
+                           "px"))
+    found.append(Invariant("target: lowest point above the floor",
+                           float(np.min(p[:, 2])) - geometry.TARGET_RADIUS - FLOOR, FLOOR_MARGIN,
+                           True, "m"))
+    found.append(Invariant("box: lowest point above the floor",
+                           float(np.min(b[:, 2])) - BOX_HALF_SIZE[2] - FLOOR, FLOOR_MARGIN,
+                           True, "m"))
+    base = float(np.min(_distance_to_link1(p))) - geometry.TARGET_RADIUS - geometry.SPHERE_RADII[
+        "yellow"]
+    found.append(Invariant("target: clear of the base and link 1", base, FLOOR_MARGIN, True, "m"))
+    cycle = np.linspace(0.0, target.period, 360, endpoint=False)
+    out = float(np.mean(workspace_distance(target(cycle)) > 0))
+    found.append(Invariant("target: fraction of its period out of reach", out,
+                           UNREACHABLE[0], True))
+    found.append(Invariant("target: fraction of its period out of reach", out,
+                           UNREACHABLE[1], False))
+    return found
+
+
+def _edge_margin(camera, points, radius):
+    """Pixels between each point's projected disc of ``radius`` and the image's nearest edge."""
+    uv = camera.project(points)
+    depth = camera.to_camera(points)[:, 2]
+    r = camera.focal_length * radius / depth
+    return np.min(np.column_stack([uv[:, 0], uv[:, 1], camera.width - 1 - uv[:, 0],
+                                   camera.height - 1 - uv[:, 1]]), axis=1) - r
+
+
+def _image_gap(camera, target, box):
+    """Pixels between the target's and the box's projected outlines (negative: overlapping)."""
+    uv_t, uv_b = camera.project(target), camera.project(box)
+    f = camera.focal_length
+    r_t = f * geometry.TARGET_RADIUS / camera.to_camera(target)[:, 2]
+    r_b = f * _BOX_RADIUS / camera.to_camera(box)[:, 2]
+    return np.linalg.norm(uv_t - uv_b, axis=1) - r_t - r_b
+
+
+def _distance_to_link1(points):
+    """Distance from each point to the segment from the base (0, 0, 0) to joint 2 (0, 0, L1)."""
+    z = np.clip(points[:, 2], 0.0, geometry.LINK_LENGTHS[0])
+    return np.linalg.norm(points - np.column_stack([np.zeros((len(z), 2)), z]), axis=1)
+
+
+def light_invariants(light):
+    """The light sweep's range and period.
+
+    >>> from ivrkit.world import World
+    >>> [round(i.value, 2) for i in light_invariants(World.original().ambient_light)]
+    [0.1, 0.7, 10.0, 10.0]
+    """
+    return [Invariant("light: darkest", light.low, LIGHT_RANGE[0], True),
+            Invariant("light: brightest", light.high, LIGHT_RANGE[1], False),
+            Invariant("light: period", light.period, LIGHT_PERIODS[0], True, "s"),
+            Invariant("light: period", light.period, LIGHT_PERIODS[1], False, "s")]
+
+
+def avoidance_invariants(target, box, *, plain=None):
+    """Whether avoiding the box matters in a world, as the kinematic loop predicts it.
+
+    Over :data:`APPROACH_WINDOW`, following the target without avoidance must bring links 2
+    or 3 within :data:`CLOSE_APPROACH` of the box, and the null-space term alone (goal = the
+    target) must add at least :data:`NULLSPACE_GAIN` to the arm's closest approach, tracking
+    within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor).
+
+    Parameters
+    ----------
+    target, box : ivrkit.world.Orbit
+    plain : ivrkit.world.predict.KinematicRun, optional
+        The run without avoidance, if already computed (it does not depend on the box).
+
+    Returns
+    -------
+    list of Invariant
+
+    >>> from ivrkit.world import World
+    >>> world = World.original()   # the report's box never comes near the arm
+    >>> [i.holds for i in avoidance_invariants(world.target_position, world.box_position)]
+    [False, False, True]
+    """
+    seconds = APPROACH_WINDOW[1]
+    plain = predict.rescore(plain or predict.kinematic_follow(target, box, seconds=seconds),
+                            target, box)
+    avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
+    window = plain.t >= APPROACH_WINDOW[0] - 1e-9
+    closest = float(np.min(plain.link_clearance[window]))
+    gain = float(np.min(avoiding.clearance[window]) - np.min(plain.clearance[window]))
+    slack = _rms(avoiding.tracking_error[window]) - _rms(plain.tracking_error[window])
+    return [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
+                      CLOSE_APPROACH, False, "m"),
+            Invariant("box: closest approach added by the null space (predicted)", gain,
+                      NULLSPACE_GAIN, True, "m"),
+            Invariant("box: null space's extra tracking error (predicted)", slack,
+                      TRACKING_SLACK, False, "m")]
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def configuration_invariants(configurations, target):
+    """Whether notebook 05's configurations keep the spheres off the floor and in view.
+
+    A sphere counts as visible in a camera by the fraction of 37 rays through its disc that
+    reach it before any other sphere, link (as a chain of balls) or the target at t = 0; the
+    vision pipeline locates a sphere seen by one camera from its parent, so each sphere needs
+    :data:`VISIBLE` in at least one camera.
+
+    Parameters
+    ----------
+    configurations : (n, 4) float, radians
+    target : ivrkit.world.Orbit
+
+    Returns
+    -------
+    list of Invariant
+        The lowest sphere's bottom (m) and the least visible sphere's best fraction.
+
+    >>> from ivrkit.world import World
+    >>> world = World.original()
+    >>> [round(i.value, 2) for i in configuration_invariants(world.configurations,
+    ...                                                      world.target_position)]
+    [1.46, 0.92]
+    """
+    q = np.asarray(configurations, dtype=float).reshape(-1, 4)
+    lowest = float(np.min(_sphere_heights(q)))
+    visible = min(_least_visible(row, target(0.0)) for row in q)
+    return [Invariant("configurations: lowest sphere above the floor", lowest, FLOOR_MARGIN,
+                      True, "m"),
+            Invariant("configurations: least visible sphere, best camera", visible, VISIBLE,
+                      True)]
+
+
+def _least_visible(q, target):
+    spheres = kinematics.joint_positions(q, check=False)
+    balls = [(spheres[c], geometry.SPHERE_RADII[c]) for c in geometry.SPHERE_COLOURS]
+    for (start, end), radius in zip((("yellow", "blue"), ("blue", "green"), ("green", "red")),
+                                    geometry.LINK_RADII):
+        n = int(np.ceil(np.linalg.norm(spheres[end] - spheres[start]) / radius)) + 1
+        balls += [(spheres[start] + s * (spheres[end] - spheres[start]), radius)
+                  for s in np.linspace(0, 1, n)]
+    balls.append((np.asarray(target, float), geometry.TARGET_RADIUS))
+    centres = np.array([c for c, _ in balls])
+    radii = np.array([r for _, r in balls])
+    fractions = []
+    for i in range(4):
+        best = max(_visible_fraction(camera.position, i, centres, radii) for camera in _CAMERAS)
+        fractions.append(best)
+    return min(fractions)
+
+
+def _visible_fraction(eye, index, centres, radii):
+    eye = np.asarray(eye, dtype=float)
+    centre, radius = centres[index], radii[index]
+    forward = (centre - eye) / np.linalg.norm(centre - eye)
+    side = np.cross(forward, [0.0, 0.0, 1.0])
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0, 0])
+    up = np.cross(side, forward)
+    angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    offsets = [np.zeros(3)] + [rho * radius * (np.cos(a) * side + np.sin(a) * up)
+                               for rho in (0.3, 0.6, 0.9) for a in angles]
+    rays = np.array([centre + o - eye for o in offsets])
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    relative = centres - eye
+    along = rays @ relative.T                                         # (rays, balls)
+    inside = along ** 2 - np.sum(relative ** 2, axis=1) + radii ** 2
+    with np.errstate(invalid="ignore"):
+        hit = np.where(inside >= 0, along - np.sqrt(inside), np.inf)
+    own = hit[:, index]
+    others = np.delete(hit, index, axis=1)
+    others = np.where(others > 0, others, np.inf)
+    return float(np.mean(np.all(others >= own[:, None] - 1e-6, axis=1) & np.isfinite(own)))
+
+
+def world_invariants(world):
+    """Every invariant of a world, named, with its value, bound and margin.
+
+    Parameters
+    ----------
+    world : ivrkit.World
+
+    Returns
+    -------
+    list of Invariant
+        Those of :func:`signal_invariants` (both signals), :func:`path_invariants`,
+        :func:`avoidance_invariants`, :func:`configuration_invariants` and
+        :func:`light_invariants`. The report's world breaks four: its arm dips under the
+        base disc's plane, and its box never comes near the arm.
+
+    >>> from ivrkit.world import World
+    >>> [i.name for i in world_invariants(World.original()) if not i.holds]  # doctest: +NORMALIZE_WHITESPACE
+    ['sinusoidal_joints: lowest sphere above the floor',
+     'joint1_moving: lowest sphere above the floor',
+     "box: links 2/3's closest approach, no avoidance (predicted)",
+     'box: closest approach added by the null space (predicted)']
+    """
+    return (signal_invariants(world.sinusoidal_joints, "sinusoidal_joints")
+            + signal_invariants(world.joint1_moving, "joint1_moving")
+            + path_invariants(world.target_position, world.box_position)
+            + avoidance_invariants(world.target_position, world.box_position)
+            + configuration_invariants(world.configurations, world.target_position)
+            + light_invariants(world.ambient_light))
