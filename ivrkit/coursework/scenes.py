@@ -35,6 +35,7 @@ import numpy as np
 from ivrkit import geometry, kinematics, trajectories
 from ivrkit.checks import check_array, check_choice, check_int, check_points
 from ivrkit.sim import LIGHTING_MODES, Sim
+from ivrkit.world import World
 
 #: The parts of the arm that can cover the target: the two outer links and two spheres.
 PARTS = ("link2", "link3", "green", "red")
@@ -227,7 +228,7 @@ def box_gap(target, box, camera):
     return float(gap[0]) if single else gap
 
 
-def touching_times(camera, *, within=1.0, step=0.05, period=30.0):
+def touching_times(camera, *, within=1.0, step=0.05, period=None, world=None):
     """The times (s) at which the target sphere and the box touch or overlap in ``camera``.
 
     Parameters
@@ -237,8 +238,10 @@ def touching_times(camera, *, within=1.0, step=0.05, period=30.0):
         The largest :func:`box_gap` that counts as touching.
     step : float, seconds
         The time grid's spacing.
-    period : float, seconds
-        The paths' period (both repeat every 30 s).
+    period : float, seconds, optional
+        How long to look; by default the target's period in ``world`` (30 s in the original).
+    world : ivrkit.World, optional
+        Whose paths; :meth:`ivrkit.World.original` by default.
 
     Returns
     -------
@@ -249,8 +252,9 @@ def touching_times(camera, *, within=1.0, step=0.05, period=30.0):
     >>> len(touching_times(cam1)), float(touching_times(cam2)[0])
     (0, 0.0)
     """
-    t = np.arange(0.0, period, step)
-    gap = box_gap(trajectories.target_position(t), trajectories.box_position(t), camera)
+    world = World.original() if world is None else world
+    t = np.arange(0.0, world.target_position.period if period is None else period, step)
+    gap = box_gap(world.target_position(t), world.box_position(t), camera)
     return t[gap <= within]
 
 
@@ -303,14 +307,17 @@ class Scene:
         return f"Scene({self.kind}, t={self.t:.2f} s, seen ({seen}))"
 
 
-def hard_scenes(rng, *, touching=3, covered=6, clear=3, lighting="varying", image_size=800):
+def hard_scenes(rng, *, touching=3, covered=6, clear=3, lighting="varying", image_size=800,
+                world=None):
     """Render fresh scenes that a target detector finds hard, with their truth.
 
     ``touching`` scenes at times when the box touches the sphere in camera 2
     (:func:`touching_times`), ``covered`` scenes with a random part of the arm in front of the
     sphere in a random camera (:func:`covering_joints`), ``clear`` scenes with random joint
     angles; times are random over the 30 s period, so the varying light is anywhere in its
-    sweep. The scenes come sorted by time (one simulation steps through them).
+    sweep. The scenes come sorted by time (one simulation steps through them). In a world
+    whose box never touches the sphere in camera 2, the "touching" scenes are the times the two
+    come nearest there.
 
     Parameters
     ----------
@@ -319,6 +326,8 @@ def hard_scenes(rng, *, touching=3, covered=6, clear=3, lighting="varying", imag
         How many scenes of each kind.
     lighting : {"fixed", "varying"}
     image_size : int, pixels
+    world : ivrkit.World, optional
+        The world the scenes are in; :meth:`ivrkit.World.original` by default.
 
     Returns
     -------
@@ -333,18 +342,25 @@ def hard_scenes(rng, *, touching=3, covered=6, clear=3, lighting="varying", imag
               (("touching", touching), ("covered", covered), ("clear", clear))]
     check_choice("lighting", lighting, LIGHTING_MODES)
     limits = geometry.JOINT_LIMITS
-    with Sim(image_size=image_size, lighting=lighting) as sim:
+    world = World.original() if world is None else world
+    period = world.target_position.period
+    with Sim(image_size=image_size, lighting=lighting, world=world) as sim:
         cameras = sim.cameras
-        times = touching_times(cameras[1])
+        times = touching_times(cameras[1], world=world)
+        if counts[0] and not len(times):
+            grid = np.arange(0.0, period, 0.05)
+            gaps = box_gap(world.target_position(grid), world.box_position(grid), cameras[1])
+            times = grid[gaps <= np.quantile(gaps, 0.02)]
         plans = [("touching", float(rng.choice(times)), None) for _ in range(counts[0])]
         while len(plans) < counts[0] + counts[1]:
-            t, k, part = float(rng.uniform(0, 30)), int(rng.integers(2)), str(rng.choice(PARTS))
+            t, k = float(rng.uniform(0, period)), int(rng.integers(2))
+            part = str(rng.choice(PARTS))
             try:
-                q = covering_joints(trajectories.target_position(t), cameras[k], rng, part=part)
+                q = covering_joints(world.target_position(t), cameras[k], rng, part=part)
             except ValueError:  # out of that part's reach from that camera: draw again
                 continue
             plans.append((f"{part} in camera {k + 1}", t, q))
-        plans += [("clear", float(rng.uniform(0, 30)), None) for _ in range(counts[2])]
+        plans += [("clear", float(rng.uniform(0, period)), None) for _ in range(counts[2])]
         result = []
         for kind, t, q in sorted(plans, key=lambda plan: plan[1]):
             sim.step(max(t - sim.t, 0.0))

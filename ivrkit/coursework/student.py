@@ -16,6 +16,7 @@ from ivrkit.coursework.cells import (cell_points, cell_role, describe_cell, grad
                                      visible_source)
 from ivrkit.coursework.release import read_notebook
 from ivrkit.coursework.stages import names_notebook
+from ivrkit.coursework.worlds import ID_NAME
 
 HIDDEN_NOTE = ("These are the visible tests only. Hidden tests are run when your work is graded, "
                "so passing all of these does not guarantee full marks.")
@@ -265,7 +266,7 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
             points = cell_points(cell)
             tests.append(TestResult(name, 0.0 if message else points, points, not message,
                                     message or "the visible part passes"))
-    result = CheckResult(path.stem, tuple(tests), tuple(watch.warnings))
+    result = CheckResult(path.stem, tuple(tests), (*watch.warnings, *world_warnings(namespace)))
     if shell is not None:
         from IPython.display import HTML, display
 
@@ -273,6 +274,27 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
     else:
         print(result.text())
     return result
+
+
+def world_warnings(namespace):
+    """Return what the student should know about the world their notebook ran in.
+
+    >>> world_warnings({"STUDENT_ID": None})[0][:40]
+    'STUDENT_ID is None: this notebook ran in'
+    >>> world_warnings({})
+    ()
+    """
+    if ID_NAME not in namespace:
+        return ()
+    student_id, world = namespace[ID_NAME], namespace.get("world")
+    if student_id is None:
+        return (f"{ID_NAME} is None: this notebook ran in the report's original world; put your "
+                f"student id in its first cell and run it again from the top (it is graded in "
+                f"your own world)",)
+    if world is not None and getattr(world, "student_id", student_id) != student_id:
+        return (f"world is not the world of {ID_NAME} = {student_id!r} (it is "
+                f"{getattr(world, 'name', world)!r}): run the notebook again from the top",)
+    return ()
 
 
 def _shell():

@@ -442,7 +442,7 @@ def run(args):
         return 2
     print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
     grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel, sandbox=kind, limits=limits, course=args.course)
+                   kernel_name=args.kernel, sandbox=kind, limits=limits)
     return write_results(grades, args)
 
 

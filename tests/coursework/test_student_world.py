@@ -47,7 +47,8 @@ def test_notebook_runs_in_the_world_of_its_id_cell(path):
     nb = nbformat.read(path, as_version=4)
     code = [cell.source for cell in nb.cells if cell.cell_type == "code"]
     assert coursework.id_in_source(code[0]) is None and code[0].startswith("STUDENT_ID = None")
-    assert any(source.startswith("world = student_world(STUDENT_ID, course=") for source in code[:4])
+    assert any(source.startswith("world = student_world(STUDENT_ID, course=")
+               for source in code[:4])
     text = "\n".join(code)
     assert not re.search(r"ivrkit\.Sim\((?!world=world)", text), "a Sim outside the world"
     assert "trajectories." not in text, "signals or paths not from the world"

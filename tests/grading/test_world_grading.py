@@ -232,10 +232,40 @@ def test_flags_for_no_id_other_ids_and_other_worlds(graded):
 @needs_worlds
 def test_world_in_gradebook_and_feedback(graded):
     assert graded["code"] == 0
-    rows = {Path(row["submission"]).parent.name: row
-            for row in csv.DictReader(graded["out"].open())}
+    names = {grade["submission"]: name for name, grade in graded["grades"].items()}
+    rows = {names[row["submission"]]: row for row in csv.DictReader(graded["out"].open())}
     assert rows["honest"]["world"] == "s1@toy-course" and rows["nbgrader"]["student"] == "s3"
     assert rows["hard_coded_no_id"]["world"] == "original"
     assert rows["honest"]["world_key"] == graded["grades"]["honest"]["world_key"]
     feedback = (graded["out"].parent / "feedback" / "honest__s1_01_world_toy.md").read_text()
     assert "s1@toy-course" in feedback and graded["grades"]["honest"]["world_key"] in feedback
+
+
+# --- a real notebook, end to end -----------------------------------------------------------------
+
+REAL_05 = Path(__file__).resolve().parents[2] / "solutions" / "05_forward_kinematics.ipynb"
+
+
+@needs_worlds
+def test_notebook_05_is_graded_in_each_students_own_world(tmp_path):
+    """The solution of 05, submitted by two students, earns full marks in each one's world; the
+    copy that carries the other student's saved world output is flagged."""
+    s1, s2 = (tmp_path / f"{student}_05_forward_kinematics.ipynb" for student in ("s1", "s2"))
+    nbformat.write(nbformat.read(REAL_05, as_version=4), s1)
+    nb = nbformat.read(REAL_05, as_version=4)
+    world_cell = next(c for c in nb.cells if c.source.startswith("world = student_world("))
+    world_cell.outputs = [new_output("execute_result", {"text/plain": repr(
+        coursework.student_world("s1"))}, execution_count=1)]
+    nbformat.write(nb, s2)
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        main(["grade", str(s1), str(s2), "--solutions", str(REAL_05.parent), "--json",
+              "--timeout", "600", "--jobs", "2"])
+    first, second = json.loads(stdout.getvalue())
+    for grade, student in ((first, "s1"), (second, "s2")):
+        assert grade["score"] == grade["max_score"] > 0, (grade["tests"], grade["notes"])
+        assert grade["world"] == f"s{student[-1]}@{coursework.DEFAULT_COURSE}"
+        assert grade["world_key"] == coursework.student_world(student).key
+    assert first["world_key"] != second["world_key"]
+    assert not first["flags"], first["flags"]
+    assert any("another world" in flag and "s1@" in flag for flag in second["flags"])
