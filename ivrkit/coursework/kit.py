@@ -118,7 +118,46 @@ def student_requirements(requirements, wheel):
     return "\n".join(lines) + "\n"
 
 
-def write_student_kit(notebooks, kit, *, course="IVR", root=None):
+def write_student_notebooks(notebooks, folder, student_ids):
+    """Write each student's own copy of the notebooks, their id written in, into ``folder/<id>/``.
+
+    Parameters
+    ----------
+    notebooks : sequence of str or Path
+        The released notebooks.
+    folder : str or Path
+    student_ids : sequence of str
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        If an id is not an id or a notebook has no id cell
+        (:func:`ivrkit.coursework.worlds.notebook_for_student`).
+    """
+    import nbformat
+
+    from ivrkit.coursework.release import notebook_text, read_notebook
+    from ivrkit.coursework.worlds import notebook_for_student
+
+    written = []
+    for path in sorted(Path(path) for path in notebooks):
+        nb = read_notebook(path)
+        for student_id in student_ids:
+            target = Path(folder) / student_id / path.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            mine = notebook_for_student(nb, student_id)
+            nbformat.validate(mine)
+            target.write_text(notebook_text(mine), encoding="utf-8")
+            written.append(target)
+    return written
+
+
+def write_student_kit(notebooks, kit, *, course="IVR", root=None, student_ids=()):
     """Write the student kit into folder ``kit`` (which must not exist yet or be empty).
 
     Parameters
@@ -131,6 +170,9 @@ def write_student_kit(notebooks, kit, *, course="IVR", root=None):
         The course's name, for the README's title.
     root : str or Path, optional
         The checkout to build ivrkit's wheel from (this one by default).
+    student_ids : sequence of str, optional
+        A class list: each student also gets ``students/<id>/`` with the notebooks, their id
+        written in (:func:`write_student_notebooks`).
 
     Returns
     -------
@@ -153,6 +195,7 @@ def write_student_kit(notebooks, kit, *, course="IVR", root=None):
     (kit / "notebooks").mkdir(parents=True)
     for path in released:
         shutil.copy2(path, kit / "notebooks" / path.name)
+    write_student_notebooks(released, kit / "students", student_ids)
     wheel = build_wheel(kit / "wheels", root=root)
     requirements = (root / "environment.txt").read_text(encoding="utf-8")
     (kit / "environment.txt").write_text(

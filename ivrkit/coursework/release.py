@@ -215,6 +215,10 @@ def add_arguments(parser):
                         help="also write what students get into DIR: the notebooks, ivrkit's "
                              "wheel, environment.txt and a student README (no solutions)")
     parser.add_argument("--course", default="IVR", help="the course's name, for the kit's README")
+    parser.add_argument("--class-list", metavar="IDS.txt",
+                        help="with --student-kit: one student id a line; each student gets "
+                             "students/<id>/ in the kit, their notebooks with their id written "
+                             "in (the id cell and metadata ivrkit.student_id)")
 
 
 def run(args):
@@ -246,8 +250,13 @@ def run(args):
         from ivrkit.coursework.kit import write_student_kit  # builds a wheel: only when asked
 
         try:
+            ids = []
+            if getattr(args, "class_list", None):
+                from ivrkit.coursework.worlds import read_class_list
+
+                ids = read_class_list(args.class_list)
             files = write_student_kit([*result.written, *result.unchanged], args.student_kit,
-                                      course=args.course)
+                                      course=args.course, student_ids=ids)
         except (OSError, RuntimeError, ValueError) as error:
             print(f"ivrkit release: --student-kit: {error}", file=sys.stderr)
             return 1

@@ -166,3 +166,76 @@ def binds_id(source):
 def _plain(source):
     return "\n".join(line for line in source.splitlines()
                      if not line.lstrip().startswith(("%", "!")))
+
+
+def notebook_for_student(nb, student_id):
+    """Return a copy of a student notebook with ``student_id`` written in: id cell and metadata.
+
+    The id cell's ``STUDENT_ID = None`` becomes ``STUDENT_ID = "<id>"``, and the notebook's
+    ``metadata.ivrkit.student_id`` says it too (the grader reads it first). Nothing else changes.
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        A released notebook.
+    student_id : str
+
+    Returns
+    -------
+    nbformat.NotebookNode
+
+    Raises
+    ------
+    ValueError
+        If ``student_id`` is not an id, or the notebook has no id cell.
+
+    >>> import nbformat
+    >>> nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("STUDENT_ID = None  # id")])
+    >>> mine = notebook_for_student(nb, "s1234567")
+    >>> mine.cells[0].source, mine.metadata["ivrkit"]["student_id"]
+    ('STUDENT_ID = "s1234567"  # id', 's1234567')
+    """
+    import copy
+
+    student_id = check_student_id("student_id", student_id)
+    if student_id is None:
+        raise ValueError("student_id must be a student id for a notebook of their own, got None")
+    nb = copy.deepcopy(nb)
+    cells = [cell for cell in nb.cells if cell.cell_type == "code" and binds_id(cell.source)]
+    if not cells:
+        raise ValueError(f"the notebook must have an id cell ({ID_NAME} = None), got none")
+    cells[0].source = re.sub(rf"^{ID_NAME}\s*=\s*None", f'{ID_NAME} = "{student_id}"',
+                             cells[0].source, count=1, flags=re.M)
+    nb.metadata.setdefault("ivrkit", {})["student_id"] = student_id
+    return nb
+
+
+def read_class_list(path):
+    """Read a class list: one student id a line; blank lines and ``#`` comments are skipped.
+
+    Raises
+    ------
+    ValueError
+        If a line is not an id, or an id comes twice; the message names the line.
+
+    >>> import tempfile
+    >>> with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as stream:
+    ...     _ = stream.write("s1234567\\n# the tutor\\ns7654321  # late\\n")
+    >>> read_class_list(stream.name)
+    ['s1234567', 's7654321']
+    """
+    ids, seen = [], {}
+    with open(path, encoding="utf-8") as stream:
+        for number, line in enumerate(stream, 1):
+            text = line.split("#", 1)[0].strip()
+            if not text:
+                continue
+            try:
+                check_student_id(f"{path}, line {number}", text)
+            except ValueError as error:
+                raise ValueError(str(error)) from None
+            if text in seen:
+                raise ValueError(f"{path}, line {number}: {text!r} is on line {seen[text]} too")
+            seen[text] = number
+            ids.append(text)
+    return ids

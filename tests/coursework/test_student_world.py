@@ -72,3 +72,25 @@ def test_earlier_stage_runs_in_the_later_notebooks_world(tmp_path):
     assert stage.mine and stage() == (world.configurations[0], None)
     with pytest.raises(TypeError, match="world must be an ivrkit.World"):
         student_stage("02_earlier", "first", reference=len, folder=tmp_path, world="original")
+
+
+def test_class_list_gives_each_student_notebooks_with_their_id(tmp_path):
+    from ivrkit.coursework.kit import write_student_notebooks
+    from ivrkit.coursework.worlds import read_class_list
+    from ivrkit.grading.identity import identify
+
+    (tmp_path / "class.txt").write_text("s1234567\n\n# tutor\ns7654321\n")
+    ids = read_class_list(tmp_path / "class.txt")
+    released = ROOT / "notebooks" / "01_sinusoidal_motion.ipynb"
+    written = write_student_notebooks([released], tmp_path / "students", ids)
+    assert [path.parent.name for path in written] == ids
+    for path, student_id in zip(written, ids):
+        nb = nbformat.read(path, as_version=4)
+        identity = identify(path, nb, "01_sinusoidal_motion")
+        assert (identity.student_id, identity.source, identity.flags) == (
+            student_id, "metadata", ())
+        first = next(cell for cell in nb.cells if cell.cell_type == "code")
+        assert coursework.id_in_source(first.source) == student_id
+    (tmp_path / "bad.txt").write_text("s1\ns 2\n")
+    with pytest.raises(ValueError, match="line 2"):
+        read_class_list(tmp_path / "bad.txt")
