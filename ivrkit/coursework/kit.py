@@ -141,18 +141,17 @@ def write_student_notebooks(notebooks, folder, student_ids):
     """
     import nbformat
 
-    from ivrkit.coursework.release import notebook_text, read_notebook
     from ivrkit.coursework.worlds import notebook_for_student
 
     written = []
     for path in sorted(Path(path) for path in notebooks):
-        nb = read_notebook(path)
+        nb = nbformat.read(path, as_version=4)
         for student_id in student_ids:
             target = Path(folder) / student_id / path.name
             target.parent.mkdir(parents=True, exist_ok=True)
             mine = notebook_for_student(nb, student_id)
             nbformat.validate(mine)
-            target.write_text(notebook_text(mine), encoding="utf-8")
+            target.write_text(nbformat.writes(mine, version=4) + "\n", encoding="utf-8")
             written.append(target)
     return written
 
