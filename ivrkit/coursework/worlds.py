@@ -28,7 +28,7 @@ import re
 
 from ivrkit.world import World
 
-#: The course name when neither ``course=`` nor ``IVRKIT_COURSE`` gives one.
+#: The course name where no ``course=`` is given.
 DEFAULT_COURSE = "ivr"
 #: The name of the notebooks' id variable.
 ID_NAME = "STUDENT_ID"
