@@ -47,10 +47,18 @@ How a submission is kept from earning points it did not earn
    bwrap, e.g. on macOS and Windows), every grade says ``"sandbox": "none"``: the kernel ran
    as the instructor, and code that reads the solutions from disk could score.
 
+8. The world the tests run in is the grader's (:mod:`ivrkit.grading.identity`): the student's
+   id is read from the submission without running it (metadata, nbgrader folder, file name,
+   id cell, in that order; no id or ids that disagree are flagged), the solution's id cell is
+   replaced by that id, the guard keeps the instructor's ``world`` and ``STUDENT_ID`` like
+   any instructor name, and before every test the world's key and name are checked against
+   the grader's own :class:`ivrkit.World`. Saved outputs that show another world are flagged.
+
 Modules, in the order a grade is made:
 
 - :mod:`ivrkit.grading.grade` — the command: match each submission to its solution, grade it,
   write the gradebook (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
+- :mod:`ivrkit.grading.identity` — whose submission it is, so which world it is graded in;
 - :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`);
 - :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
 - :mod:`ivrkit.grading.sandbox` — the kernel's walls and limits (bubblewrap, control groups);
