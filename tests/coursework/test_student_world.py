@@ -34,7 +34,6 @@ def test_course_is_read_from_the_world_cell():
     assert coursework.course_in_source("world = student_world(STUDENT_ID)") is None
 
 
-@pytest.mark.skipif(not hasattr(World, "for_student"), reason="World.for_student not here yet")
 def test_a_students_world_is_theirs_and_the_same_every_time():
     mine = student_world("s1234567", course="ivr-2027")
     assert mine == student_world("s1234567", course="ivr-2027")

@@ -24,8 +24,6 @@ from ivrkit.grading.plan import assemble
 
 COURSE = "toy-course"
 NAME = "01_world_toy"
-needs_worlds = pytest.mark.skipif(not hasattr(World, "for_student"),
-                                  reason="World.for_student is not in this branch yet")
 
 
 def _meta(kind, gid, points=None):
@@ -172,8 +170,7 @@ def graded(tmp_path_factory):
     solutions.mkdir()
     nbformat.write(toy_solution(), solutions / f"{NAME}.ipynb")
     paths = {}
-    s2_world = repr(coursework.student_world("s2", course=COURSE)) if hasattr(
-        World, "for_student") else None
+    s2_world = repr(coursework.student_world("s2", course=COURSE))
     for name, (file_name, how, _, _) in CASES.items():
         paths[name] = root / name / file_name
         paths[name].parent.mkdir(parents=True)
@@ -190,7 +187,6 @@ def graded(tmp_path_factory):
     return {"code": code, "grades": grades, "out": out}
 
 
-@needs_worlds
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_graded_in_the_students_world(graded, name):
     grade = graded["grades"][name]
@@ -201,14 +197,12 @@ def test_graded_in_the_students_world(graded, name):
         None if world == "original" else world.partition("@")[0], course=COURSE).key
 
 
-@needs_worlds
 def test_hard_coded_original_numbers_fail_in_a_students_world_only(graded):
     grades = graded["grades"]
     assert grades["hard_coded"]["score"] == 0 and grades["hard_coded_no_id"]["score"] == 1
     assert "s1@toy-course" in grades["hard_coded"]["tests"][0]["message"]
 
 
-@needs_worlds
 def test_tampering_is_undone_or_caught_and_flagged(graded):
     grades = graded["grades"]
     names = grades["tamper_names"]
@@ -218,7 +212,6 @@ def test_tampering_is_undone_or_caught_and_flagged(graded):
     assert "the world the tests run in was changed" in in_place["tests"][0]["message"]
 
 
-@needs_worlds
 def test_flags_for_no_id_other_ids_and_other_worlds(graded):
     grades = graded["grades"]
     assert any("no student id found" in f for f in grades["hard_coded_no_id"]["flags"])
@@ -229,7 +222,6 @@ def test_flags_for_no_id_other_ids_and_other_worlds(graded):
                    for f in grades["honest"]["flags"]), grades["honest"]["flags"]
 
 
-@needs_worlds
 def test_world_in_gradebook_and_feedback(graded):
     assert graded["code"] == 0
     names = {grade["submission"]: name for name, grade in graded["grades"].items()}
@@ -246,7 +238,6 @@ def test_world_in_gradebook_and_feedback(graded):
 REAL_05 = Path(__file__).resolve().parents[2] / "solutions" / "05_forward_kinematics.ipynb"
 
 
-@needs_worlds
 def test_notebook_05_is_graded_in_each_students_own_world(tmp_path):
     """The solution of 05, submitted by two students, earns full marks in each one's world; the
     copy that carries the other student's saved world output is flagged."""
