@@ -2,7 +2,7 @@
 
 The data flows through the modules in this order::
 
-    geometry, data, camera, sim (the world, its cameras, the simulation)
+    geometry, data, camera, render, sim (the world, its cameras, the simulation)
     -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
     -> vision/ (pixels -> 3-D positions, joint angles, the target)
     -> control/ (the closed loop, null space)
@@ -36,7 +36,7 @@ __all__ = ["Camera", "Sim", "SimConfig", "Truth"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "checks", "geometry", "data", "trajectories", "camera", "sim", "recorder", "progress",
+    "checks", "geometry", "data", "trajectories", "camera", "render", "sim", "recorder", "progress",
     "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
     "coursework", "grading", "bench", "templates",
 }

@@ -17,8 +17,6 @@ Determinism: the same sequence of calls gives the same pixels and the same numbe
 ((64, 64, 3), dtype('uint8'), 0.5)
 """
 
-import os
-import sys
 from dataclasses import dataclass
 from typing import Literal
 
@@ -27,44 +25,16 @@ import numpy as np
 from ivrkit import geometry, trajectories
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
-from ivrkit.data import urdf_path
+from ivrkit.render import (FAR, NEAR, PARALLEL_MODES, ROBOTS, Light, RenderWorker, depth_map,
+                           draw, load_world, parallel_wanted, pose, pybullet)
 
-
-def _import_pybullet():
-    """Import pybullet without the build-time banner its C code writes to stderr.
-
-    In a notebook that banner shows as a red stderr box above the first output, which students
-    read as an error.
-    """
-    if "pybullet" in sys.modules:
-        return sys.modules["pybullet"]
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            import pybullet
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-    return pybullet
-
-
-pybullet = _import_pybullet()
 
 LIGHTING_MODES = ("fixed", "varying")
-
-#: The two robots, and the URDF each is built from: ``"black"`` is option 4.3's arm, its joint
-#: spheres the links' near-black.
-ROBOTS = {"coloured": "robot", "black": "robot_black"}
 
 # Link indices in the URDF (a child link's index is its joint's index).
 _JOINTS = (0, 1, 2, 3)
 _SPHERE_LINKS = {"blue": 1, "green": 3, "red": 4}
 _PART_LINKS = {-1: "yellow", 0: "link1", 1: "blue", 2: "link2", 3: "link3", 4: "red"}
-
-# The renderer's clipping planes, metres from the camera.
-_NEAR, _FAR = 1.0, 60.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +61,12 @@ class SimConfig:
         Light coefficients of the ``"fixed"`` lighting (``ambient`` is swept when varying).
     light_direction : (3,) float
         Direction towards the light, world frame.
+    parallel_render : {"auto", True, False}
+        Whether :meth:`Sim.render` draws the two cameras at once, camera 2 in a worker process
+        (:mod:`ivrkit.render`; same pixels, about half the wall-clock time on two free cores).
+        ``"auto"``: as the environment variable ``IVRKIT_PARALLEL_RENDER`` says (``0`` off,
+        ``1`` on), else on when this process may use more than one core. The grader turns it
+        off when ``--jobs`` runs several kernels at once.
     """
 
     image_size: int = 800
@@ -104,6 +80,7 @@ class SimConfig:
     diffuse: float = 0.5
     specular: float = 0.05
     light_direction: tuple = (1.0, -1.0, 2.0)
+    parallel_render: object = "auto"
 
     def __post_init__(self):
         check_int("image_size", self.image_size, low=16, high=4096)
@@ -118,6 +95,9 @@ class SimConfig:
         object.__setattr__(self, "max_torque", tuple(float(x) for x in torque))
         direction = check_array("light_direction", self.light_direction, (3,))
         object.__setattr__(self, "light_direction", tuple(float(x) for x in direction))
+        if not (isinstance(self.parallel_render, bool) or self.parallel_render == "auto"):
+            raise ValueError(f"parallel_render must be one of {PARALLEL_MODES!r}, "
+                             f"got {self.parallel_render!r}")
 
 
 @dataclass(frozen=True)
@@ -191,6 +171,8 @@ class Sim:
         self.config = SimConfig(image_size=image_size, lighting=lighting, robot=robot, **options)
         self.cameras = default_cameras(self.config.image_size)
         self._steps = 0
+        self._parallel = parallel_wanted(self.config.parallel_render)
+        self._worker = None
         self._client = pybullet.connect(pybullet.DIRECT)
         try:
             self._build()
@@ -203,13 +185,11 @@ class Sim:
         client = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
         pybullet.setTimeStep(1 / self.config.physics_hz, physicsClientId=client)
-        self._robot = pybullet.loadURDF(urdf_path(ROBOTS[self.config.robot]), useFixedBase=True,
-                                        flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-                                        physicsClientId=client)
-        self._target = pybullet.loadURDF(urdf_path("target_sphere"), physicsClientId=client)
-        self._box = pybullet.loadURDF(urdf_path("box"), physicsClientId=client)
+        self._bodies = load_world(client, self.config.robot)
+        self._robot, self._target, self._box = (self._bodies.robot, self._bodies.target,
+                                                self._bodies.box)
         self._view = [cam.gl_view_matrix() for cam in self.cameras]
-        self._projection = [cam.gl_projection_matrix(near=_NEAR, far=_FAR)
+        self._projection = [cam.gl_projection_matrix(near=NEAR, far=FAR)
                             for cam in self.cameras]
         self._command = np.zeros(4)
         self._drive()
@@ -222,6 +202,12 @@ class Sim:
         """Simulated time in seconds."""
         self._check_open()
         return self._steps / self.config.physics_hz
+
+    @property
+    def render_worker_pid(self):
+        """The render worker's process id while one runs, else None (for tests and the bench)."""
+        worker = self._worker
+        return None if worker is None or worker.closed else worker.pid
 
     @property
     def closed(self):
@@ -285,7 +271,11 @@ class Sim:
         self._place_targets()
 
     def render(self):
-        """Render both cameras.
+        """Render both cameras: at once where a second core is free (``parallel_render``).
+
+        The first render starts the worker process and draws both cameras here; from the second
+        on, the worker draws camera 2 while this process draws camera 1. The pixels are the same
+        either way.
 
         Returns
         -------
@@ -293,7 +283,27 @@ class Sim:
             Camera 1's image, then camera 2's.
         """
         self._check_open()
-        return tuple(self._render(i, pybullet.ER_NO_SEGMENTATION_MASK)[0] for i in range(2))
+        worker = self._worker
+        if worker is not None and not worker.closed:
+            try:
+                worker.request(pose(self._client, self._bodies), self._ambient())
+                first = self._render(0)[0]
+                return first, worker.result()
+            except RuntimeError:  # the worker stopped: draw camera 2 here from now on
+                pass
+            except BaseException:  # an interrupt; a worker that lost its stream starts again
+                self._worker = None if worker.closed else worker
+                raise
+        elif self._parallel and worker is None:
+            config = self.config
+            try:
+                self._worker = RenderWorker(config.robot, config.image_size, self._view[1],
+                                            self._projection[1], diffuse=config.diffuse,
+                                            specular=config.specular,
+                                            direction=config.light_direction)
+            except (OSError, RuntimeError):  # no process to be had: draw both here
+                self._parallel = False
+        return tuple(self._render(i)[0] for i in range(2))
 
     def segmentation(self):
         """Which part of the world each pixel shows, per camera (for tests and grading only).
@@ -353,8 +363,10 @@ class Sim:
                      box=trajectories.box_position(self.t))
 
     def close(self):
-        """Disconnect the pybullet client. Safe to call twice."""
-        if self._client is not None:
+        """Stop the render worker, disconnect the pybullet client. Safe to call twice."""
+        if getattr(self, "_worker", None) is not None:
+            self._worker.close()
+        if getattr(self, "_client", None) is not None:
             pybullet.disconnect(physicsClientId=self._client)
             self._client = None
 
@@ -410,7 +422,7 @@ class Sim:
         pixel's ray; a point within 5 mm of a sphere's surface is that sphere's.
         """
         size = self.config.image_size
-        depth = self._depth(camera)
+        depth = depth_map(self._client, size, self._view[camera], self._projection[camera])
         vv, uu = np.mgrid[0:size, 0:size]
         origin, direction = self.cameras[camera].ray(np.column_stack([uu.ravel(), vv.ravel()]))
         forward = self.cameras[camera].rotation[2]
@@ -424,25 +436,8 @@ class Sim:
             size, size)
         return on_sphere
 
-    def _depth(self, camera):
-        """``(H, W)`` distance along the optical axis of each pixel's surface, metres."""
-        size = self.config.image_size
-        near, far = _NEAR, _FAR
-        _, _, _, buffer, _ = pybullet.getCameraImage(
-            size, size, self._view[camera], self._projection[camera],
-            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK,
-            physicsClientId=self._client)
-        buffer = np.asarray(buffer, dtype=float).reshape(size, size)
-        return far * near / (far - (far - near) * buffer)
-
-    def _render(self, camera, flags):
+    def _render(self, camera, flags=None):
         config = self.config
-        size = config.image_size
-        _, _, rgba, _, seg = pybullet.getCameraImage(
-            size, size, self._view[camera], self._projection[camera],
-            lightDirection=list(config.light_direction), lightAmbientCoeff=self._ambient(),
-            lightDiffuseCoeff=config.diffuse, lightSpecularCoeff=config.specular,
-            shadow=0, renderer=pybullet.ER_TINY_RENDERER, flags=flags,
-            physicsClientId=self._client)
-        image = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
-        return image, np.asarray(seg).reshape(size, size)
+        light = Light(self._ambient(), config.diffuse, config.specular, config.light_direction)
+        return draw(self._client, config.image_size, self._view[camera],
+                    self._projection[camera], light, flags)

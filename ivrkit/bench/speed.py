@@ -4,14 +4,15 @@ Timings are wall-clock (``time.perf_counter``) and reported as the median of N r
 best of N kept in the row's details: on a shared machine the median says what a student will
 see, the best what the code costs. Comparisons are made inside one run, interleaved tick by tick,
 so that a busy machine slows both sides alike: ivrkit's *vision tick* (``step(0.1)`` and
-``render()`` of both cameras) against two bare pybullet renders of the robot URDF alone, in a
-client of its own, posed the same way.
+``render()`` of both cameras, drawn at once and, in a second Sim, in turn) against two bare
+pybullet renders of the robot URDF alone, in a client of its own, posed the same way.
 
 >>> section = measure_render((32,), repeats=1)
 >>> [row.name for row in section.rows]
 ['render, 32 px, per camera']
 """
 
+import os
 import re
 import time
 from pathlib import Path
@@ -35,6 +36,7 @@ NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
 #: The world issue's requirements on one vision tick at 800 px.
 TICK_COST_LIMIT = 1.5     # at most 1.5x two bare pybullet renders
 REAL_TIME_LIMIT = 2.0     # at least 2x faster than real time
+LOOP_REAL_TIME_LIMIT = 3.0  # issue 16: render and vision together, at least 3x (two cores)
 
 
 def measure_render(sizes=(200, 400, 800), *, repeats=10, progress=False):
@@ -69,12 +71,14 @@ def measure_render(sizes=(200, 400, 800), *, repeats=10, progress=False):
 
 
 def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
-    """Time vision ticks against bare pybullet renders of the robot alone, interleaved.
+    """Time vision ticks, the cameras drawn at once and in turn, against bare pybullet renders.
 
-    Each tick commands the sinusoidal joints, then times (a) ivrkit's vision tick,
-    ``sim.step(interval)`` and ``sim.render()``; (b) two bare ``getCameraImage`` calls of the robot
-    URDF alone, posed like the simulated arm, in a pybullet client of its own; (c) the vision
-    pipeline (:func:`ivrkit.vision.observe`) on the tick's images.
+    Two Sims run the same commands, one with ``parallel_render=True`` (camera 2 drawn in the
+    render worker while camera 1 is drawn here), one with ``parallel_render=False``. Each tick
+    commands the sinusoidal joints, then times, interleaved: (a) each Sim's ``step(interval)`` and
+    ``render()``; (b) two bare ``getCameraImage`` calls of the robot URDF alone, posed like the
+    simulated arm, in a pybullet client of its own, one after the other; (c) the vision pipeline
+    (:func:`ivrkit.vision.observe`) on the tick's images. The two Sims' images must be identical.
 
     Parameters
     ----------
@@ -87,63 +91,121 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     Returns
     -------
     Section
-        Milliseconds per vision tick, per bare render pair, per vision pipeline run (medians);
-        the tick's cost relative to the bare renders (median of the per-tick ratios); and real-time
-        factors, simulated seconds over wall-clock (and over CPU) seconds.
+        Milliseconds per vision tick (both ways), per bare render pair, per vision pipeline run
+        (medians); the tick's cost relative to the bare renders (median of the per-tick ratios);
+        real-time factors, simulated seconds over wall-clock (and over CPU) seconds, where the CPU
+        time counts the render worker's too (Linux); the render worker's start-up.
+
+    Raises
+    ------
+    RuntimeError
+        If the images drawn at once differ from those drawn in turn.
 
     >>> section = measure_tick(ticks=1, image_size=32)
-    >>> section.rows[2].name, section.rows[2].value > 0
+    >>> section.rows[3].name, section.rows[3].value > 0
     ('vision tick / bare renders', True)
     """
-    tick_ms, tick_cpu_ms, bare_ms, vision_ms, vision_cpu_ms = [], [], [], [], []
+    on = {"ms": [], "cpu": []}
+    off = {"ms": [], "cpu": []}
+    bare_ms, vision_ms, vision_cpu_ms = [], [], []
     previous = None
-    with Sim(image_size=image_size) as sim, _BareRobot(image_size) as bare:
-        sim.render()
+    with Sim(image_size=image_size, parallel_render=True) as sim, \
+            Sim(image_size=image_size, parallel_render=False) as serial, \
+            _BareRobot(image_size) as bare:
+        startup = _startup_ms(sim)
+        serial.render()
         bare.render()
         for _ in progress_bar(range(ticks), enabled=progress, description="vision ticks"):
-            sim.command(trajectories.sinusoidal_joints(sim.t))
-            start, start_cpu = time.perf_counter(), time.process_time()
-            sim.step(interval)
-            images = sim.render()
-            tick_ms.append((time.perf_counter() - start) * 1000)
-            tick_cpu_ms.append((time.process_time() - start_cpu) * 1000)
+            for world, times in ((sim, on), (serial, off)):
+                world.command(trajectories.sinusoidal_joints(world.t))
+                start, start_cpu = time.perf_counter(), _cpu_seconds(world)
+                world.step(interval)
+                images = world.render()
+                times["ms"].append((time.perf_counter() - start) * 1000)
+                times["cpu"].append((_cpu_seconds(world) - start_cpu) * 1000)
+                times["images"] = images
+            if not all(np.array_equal(a, b) for a, b in zip(on["images"], off["images"])):
+                raise RuntimeError(f"the cameras drawn at once differ from those drawn in turn "
+                                   f"at t={sim.t:g} s")
             bare.set_joints(sim.truth().joints)
             start = time.perf_counter()
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
             start, start_cpu = time.perf_counter(), time.process_time()
-            previous = observe(images, sim.cameras, previous=previous).joints
+            previous = observe(on["images"], sim.cameras, previous=previous).joints
             vision_ms.append((time.perf_counter() - start) * 1000)
             vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
-    tick_ms, bare_ms = np.array(tick_ms), np.array(bare_ms)
-    ratio = np.median(tick_ms / bare_ms)
-    real_time = interval * 1000 / np.median(tick_ms)
-    real_time_cpu = interval * 1000 / max(np.median(tick_cpu_ms), 1e-3)
-    size = f"{image_size} px"
+    tick_ms, serial_ms, bare_ms = np.array(on["ms"]), np.array(off["ms"]), np.array(bare_ms)
+    vision_ms, size = np.array(vision_ms), f"{image_size} px"
+    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + vision_ms
+
+    def factor(milliseconds):
+        return float(interval * 1000 / max(np.median(milliseconds), 1e-3))
+
     rows = [
         _timing_row(f"vision tick: step({interval:g}) + render() of both cameras, {size}", tick_ms,
-                    note=f"median of {ticks}"),
+                    note=f"parallel_render=True, median of {ticks}"),
+        _timing_row(f"vision tick, cameras drawn in turn (parallel_render=False), {size}",
+                    serial_ms, note="same run, interleaved"),
         _timing_row(f"bare pybullet: 2 renders of the robot URDF alone, {size}", bare_ms,
-                    note="same run, interleaved"),
-        Row("vision tick / bare renders", float(ratio), "x", limit=TICK_COST_LIMIT,
-            note="median of per-tick ratios"),
-        Row("real-time factor of a vision tick", float(real_time), "x", limit=REAL_TIME_LIMIT,
+                    note="same run, interleaved, one after the other"),
+        Row("vision tick / bare renders", float(np.median(tick_ms / bare_ms)), "x",
+            limit=TICK_COST_LIMIT, note="median of per-tick ratios"),
+        Row("real-time factor of a vision tick", factor(tick_ms), "x", limit=REAL_TIME_LIMIT,
             below=False, note=(f"{interval:g} s simulated / median wall-clock tick; best tick "
                                f"{interval * 1000 / tick_ms.min():.2f} x"),
             details={"best": float(interval * 1000 / tick_ms.min())}),
-        Row("real-time factor of a vision tick, CPU time", float(real_time_cpu), "x",
+        Row("real-time factor of a vision tick, CPU time", factor(on["cpu"]), "x",
             limit=REAL_TIME_LIMIT, below=False,
-            note="median process CPU time per tick: what other processes' load does not change"),
+            note="median CPU time per tick, the render worker's included: what other "
+                 "processes' load does not change"),
+        _timing_row("vision pipeline per tick", vision_ms,
+                    note="vision.observe: spheres, joint angles, target, box"),
+        Row("real-time factor, vision tick + vision pipeline", factor(loop_ms), "x",
+            limit=LOOP_REAL_TIME_LIMIT, below=False, note="median wall-clock"),
+        Row("real-time factor, vision tick + vision pipeline, CPU time",
+            factor(np.array(on["cpu"]) + np.array(vision_cpu_ms)), "x",
+            note="median CPU time, the render worker's included"),
+        Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
+            factor(serial_loop_ms), "x", note="parallel_render=False, same run"),
+        Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
+            "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
+                                 "two bare renders in turn"),
+        Row("cameras drawn at once vs in turn: ticks with different pixels", 0.0, "",
+            note=f"all {ticks} ticks compared (the bench raises if any differs)"),
+        Row("render worker start-up", startup, "ms",
+            note="the first two render() calls of a new Sim, less two later ones"),
     ]
-    loop_ms = np.median(tick_ms + np.array(vision_ms))
-    loop_cpu_ms = max(np.median(np.array(tick_cpu_ms) + np.array(vision_cpu_ms)), 1e-3)
-    rows += [_timing_row("vision pipeline per tick", vision_ms,
-                         note="vision.observe: spheres, joint angles, target, box"),
-             Row("real-time factor, vision tick + vision pipeline",
-                 float(interval * 1000 / loop_ms), "x", note="median wall-clock"),
-             Row("real-time factor, vision tick + vision pipeline, CPU time",
-                 float(interval * 1000 / loop_cpu_ms), "x", note="median process CPU time")]
     return Section("tick", f"Speed: one vision tick ({ticks} ticks, {size})", rows)
+
+
+def _startup_ms(sim):
+    """What starting the render worker costs a new Sim's caller, in milliseconds: its first two
+    renders (the first launches the worker and draws both cameras here, the second waits for
+    the worker's first image) less two renders once it runs (the median of five)."""
+    start = time.perf_counter()
+    sim.render()
+    sim.render()
+    first_two = time.perf_counter() - start
+    steady = []
+    for _ in range(5):
+        start = time.perf_counter()
+        sim.render()
+        steady.append(time.perf_counter() - start)
+    return (first_two - 2 * float(np.median(steady))) * 1000
+
+
+def _cpu_seconds(sim):
+    """This process's CPU seconds, plus the render worker's where the OS says (Linux /proc)."""
+    seconds = time.process_time()
+    pid = sim.render_worker_pid
+    if pid is not None:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+            seconds += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, ValueError, IndexError):
+            pass
+    return seconds
 
 
 def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, progress=False):

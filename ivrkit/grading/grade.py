@@ -3,6 +3,7 @@
 How the grade of one submission is kept honest is told in :mod:`ivrkit.grading`.
 """
 
+import os
 import re
 import shutil
 import sys
@@ -18,6 +19,7 @@ from ivrkit.grading.report import (NotebookGrade, _atomic_write, write_feedback,
 from ivrkit.grading.sandbox import (Limits, Sandbox, SandboxError, choose_sandbox, describe,
                                     hidden_paths, limit_message, limits_from)
 from ivrkit.grading.sandbox import add_arguments as add_sandbox_arguments
+from ivrkit.render import PARALLEL_VARIABLE
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
 _COPY_SKIP = {".ipynb_checkpoints", "__pycache__", ".git"}
@@ -299,10 +301,17 @@ def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_n
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    # spawn: each worker starts clean, without the parent's event loops or zmq sockets.
+    # spawn: each worker starts clean, without the parent's event loops or zmq sockets. The jobs
+    # use the cores already, so the kernels they start draw their cameras in turn.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=context,
+                             initializer=_render_in_turn) as pool:
         return list(pool.map(_grade_one, work))
+
+
+def _render_in_turn():
+    """In a grading job's process: the kernels it starts draw both cameras in one process."""
+    os.environ[PARALLEL_VARIABLE] = "0"
 
 
 # --- command line --------------------------------------------------------------------------------

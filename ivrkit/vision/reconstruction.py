@@ -323,12 +323,21 @@ def locate_spheres(images, cameras):
     return _locate_spheres(labelled_images, cameras)[0]
 
 
-def _locate_spheres(labelled_images, cameras):
-    """Sphere positions and, per camera, their pixel centres for labelled images."""
-    blobs = [{colour: blob(labelled, colour) for colour in geometry.SPHERE_COLOURS}
-             for labelled in labelled_images]
-    circles = [{colour: None if b is None else _sphere_circle(b, None)
-                for colour, b in camera_blobs.items()} for camera_blobs in blobs]
+def _sphere_discs(labelled):
+    """One labelled image's sphere blobs and their circles, by colour (one view's work)."""
+    blobs = {colour: blob(labelled, colour) for colour in geometry.SPHERE_COLOURS}
+    return blobs, {colour: None if b is None else _sphere_circle(b, None)
+                   for colour, b in blobs.items()}
+
+
+def _locate_spheres(labelled_images, cameras, discs=None):
+    """Sphere positions and, per camera, their pixel centres for labelled images.
+
+    ``discs``: each image's :func:`_sphere_discs`, if they are made already.
+    """
+    if discs is None:
+        discs = [_sphere_discs(labelled) for labelled in labelled_images]
+    blobs, circles = [d[0] for d in discs], [d[1] for d in discs]
     uv = [{colour: None if c is None else c[0] for colour, c in camera.items()}
           for camera in circles]
     located = {}

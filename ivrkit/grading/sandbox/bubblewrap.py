@@ -24,7 +24,8 @@ from ivrkit.grading.sandbox.options import MODES, Limits, format_size
 
 #: Environment variables the kernel gets from the grader; all others are cleared.
 PASSED_ON = ("LANG", "LC_ALL", "TZ", "MPLBACKEND", "PYDEVD_DISABLE_FILE_VALIDATION",
-             "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYTHONHASHSEED")
+             "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYTHONHASHSEED",
+             "IVRKIT_PARALLEL_RENDER")
 _TOPS = ("bin", "sbin", "lib", "lib32", "lib64", "libx32")  # beside /usr, or links into it
 _ETC = ("ld.so.cache", "ld.so.conf", "ld.so.conf.d", "localtime")
 _SPEC = "ivrkit-sandbox"

@@ -1,0 +1,251 @@
+"""Both cameras drawn at once (``parallel_render``): the same pixels, and a worker that never strays.
+
+The render worker draws camera 2 in a process of its own while the Sim draws camera 1. Every
+test compares real renders of a Sim with the worker against a Sim without it, run through the
+same calls, and checks that each worker process it saw has exited once its Sim is done.
+"""
+
+import gc
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ivrkit import Sim, SimConfig, trajectories
+from ivrkit.render import PARALLEL_VARIABLE
+
+SIZE = 160
+
+
+def running(pid):
+    """Whether process ``pid`` runs (a zombie, exited but not reaped, does not count)."""
+    stat = f"/proc/{pid}/stat"
+    if os.path.exists("/proc/self/stat"):
+        try:
+            with open(stat) as file:
+                return file.read().rpartition(")")[2].split()[0] != "Z"
+        except OSError:
+            return False
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    return True
+
+
+def wait_gone(pid, seconds=20.0):
+    """Wait until ``pid`` has exited (a bound on the wait, not a timing assertion)."""
+    deadline = time.monotonic() + seconds
+    while running(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return not running(pid)
+
+
+def assert_same(images, expected, what):
+    for camera, (got, want) in enumerate(zip(images, expected), start=1):
+        assert got.shape == want.shape and got.dtype == want.dtype
+        differ = int((got != want).any(axis=2).sum())
+        assert differ == 0, f"{what}: camera {camera} differs in {differ} pixels"
+
+
+@pytest.fixture
+def auto(monkeypatch):
+    """The environment variable unset, as on a student's machine."""
+    monkeypatch.delenv(PARALLEL_VARIABLE, raising=False)
+
+
+@pytest.mark.parametrize("robot", ["coloured", "black"])
+@pytest.mark.parametrize("lighting", ["fixed", "varying"])
+def test_cameras_drawn_at_once_are_the_cameras_drawn_in_turn(robot, lighting):
+    with Sim(SIZE, lighting, robot=robot, parallel_render=True) as sim, \
+            Sim(SIZE, lighting, robot=robot, parallel_render=False) as serial:
+        assert_same(sim.render(), serial.render(), "first render (the worker is starting)")
+        assert sim.render_worker_pid is not None and serial.render_worker_pid is None
+        for world in (sim, serial):
+            world.set_joints([0.4, -0.6, 1.1, -0.9])
+        assert_same(sim.render(), serial.render(), "after set_joints")
+        for tick in range(6):  # under motor dynamics: the joints lag a moving command
+            for world in (sim, serial):
+                world.command(trajectories.sinusoidal_joints(world.t))
+                world.step(0.35)
+            assert_same(sim.render(), serial.render(), f"tick {tick}, t={sim.t:.2f} s")
+        assert sim.render_worker_pid is not None, "the worker stopped on the way"
+
+
+def test_segmentation_is_unchanged_by_the_worker():
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        for world in (sim, serial):
+            world.command([0.0, 0.7, -0.4, 0.5])
+            world.step(0.5)
+            world.render()
+            world.render()
+        for masks, expected in zip(sim.segmentation(), serial.segmentation()):
+            assert masks.keys() == expected.keys()
+            for name in masks:
+                assert np.array_equal(masks[name], expected[name]), name
+
+
+def test_close_stops_the_worker():
+    sim = Sim(SIZE, parallel_render=True)
+    sim.render()
+    sim.render()
+    pid = sim.render_worker_pid
+    assert running(pid)
+    sim.close()
+    assert not running(pid), "close() left the worker running (or unreaped)"
+    assert sim.render_worker_pid is None
+    sim.close()  # twice is fine
+
+
+def test_leaving_with_stops_the_worker():
+    with Sim(SIZE, parallel_render=True) as sim:
+        sim.render()
+        sim.render()
+        pid = sim.render_worker_pid
+    assert not running(pid)
+
+
+def test_a_forgotten_sim_stops_its_worker():
+    sim = Sim(SIZE, parallel_render=True)
+    sim.render()
+    sim.render()
+    pid = sim.render_worker_pid
+    del sim
+    gc.collect()
+    assert not running(pid)
+
+
+def test_a_sim_closed_before_its_worker_is_ready_stops_it():
+    with Sim(SIZE, parallel_render=True) as sim:
+        sim.render()  # launches the worker; it is still importing
+        pid = sim.render_worker_pid
+    assert not running(pid)
+
+
+def test_a_killed_worker_falls_back_to_drawing_in_turn():
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        sim.render()
+        sim.render()
+        pid = sim.render_worker_pid
+        os.kill(pid, signal.SIGKILL)
+        assert wait_gone(pid)
+        for world in (sim, serial):
+            world.step(0.2)
+        assert_same(sim.render(), serial.render(), "after the worker was killed")
+        assert sim.render_worker_pid is None
+
+
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="needs POSIX interval timers")
+def test_an_interrupted_render_leaves_the_sim_usable_and_no_stray_worker():
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    pids, interrupts = set(), 0
+    try:
+        with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+            sim.render()
+            sim.render()
+            # Interrupts land at different points of a render: while this process draws camera
+            # 1, or while it reads camera 2 from the worker.
+            for delay in np.linspace(0.0005, 0.012, 12):
+                pids.add(sim.render_worker_pid)
+                signal.setitimer(signal.ITIMER_REAL, delay)
+                try:
+                    for _ in range(200):
+                        sim.render()
+                except KeyboardInterrupt:
+                    interrupts += 1
+                finally:
+                    signal.setitimer(signal.ITIMER_REAL, 0)
+                for world in (sim, serial):  # a reply left from before would show the old pose
+                    world.command(trajectories.sinusoidal_joints(world.t))
+                    world.step(0.1)
+                assert_same(sim.render(), serial.render(), f"after an interrupt at {delay:.4f} s")
+                pids.add(sim.render_worker_pid)
+            for world in (sim, serial):
+                world.step(0.3)
+            assert_same(sim.render(), serial.render(), "after the interrupts and a step")
+            current = sim.render_worker_pid
+            assert current is not None, "the Sim no longer draws the cameras at once"
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    assert interrupts > 0
+    stray = [pid for pid in pids - {None} if running(pid)]
+    assert stray == [], f"workers left running: {stray}"
+
+
+PARENT = """
+import sys, time
+import ivrkit
+sim = ivrkit.Sim(64, parallel_render=True)
+sim.render()
+sim.render()
+print(sim.render_worker_pid, flush=True)
+time.sleep(600)
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="kills the parent with SIGKILL")
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM])
+def test_the_worker_never_outlives_its_parent(how):
+    parent = subprocess.Popen([sys.executable, "-c", PARENT], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+        assert running(pid)
+        parent.send_signal(how)
+        parent.wait(timeout=60)
+        assert wait_gone(pid), f"the worker {pid} outlived its parent (signal {how!r})"
+    finally:
+        parent.kill()
+        parent.wait()
+
+
+def test_the_switch_and_its_messages(auto, monkeypatch):
+    for value in ("yes", 1, None, "on"):
+        with pytest.raises(ValueError, match=r"parallel_render must be one of \('auto', True, "
+                                             r"False\), got " + repr(value).replace("'", "\\'")):
+            SimConfig(parallel_render=value)
+    monkeypatch.setenv(PARALLEL_VARIABLE, "maybe")
+    with pytest.raises(ValueError, match=f"the environment variable {PARALLEL_VARIABLE} must be "
+                                         r"one of \('0', '1', 'auto'\), got 'maybe'"):
+        Sim(SIZE)
+
+
+@pytest.mark.parametrize(("variable", "keyword", "expected"), [
+    ("0", "auto", False), ("1", "auto", True), ("0", True, True), ("1", False, False),
+    (None, False, False)])
+def test_the_environment_variable_decides_auto(monkeypatch, variable, keyword, expected):
+    if variable is None:
+        monkeypatch.delenv(PARALLEL_VARIABLE, raising=False)
+    else:
+        monkeypatch.setenv(PARALLEL_VARIABLE, variable)
+    with Sim(SIZE, parallel_render=keyword) as sim:
+        sim.render()
+        sim.render()
+        assert (sim.render_worker_pid is not None) == expected
+
+
+def test_auto_follows_the_cores(auto):
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    with Sim(SIZE) as sim:
+        sim.render()
+        assert (sim.render_worker_pid is not None) == (cores > 1)
+
+
+def test_grading_jobs_turn_it_off(monkeypatch):
+    import importlib
+
+    grade = importlib.import_module("ivrkit.grading.grade")
+    monkeypatch.setenv(PARALLEL_VARIABLE, "auto")  # restored after the test
+    grade._render_in_turn()  # what each --jobs worker process runs first
+    assert os.environ[PARALLEL_VARIABLE] == "0"
+    with Sim(SIZE) as sim:
+        sim.render()
+        sim.render()
+        assert sim.render_worker_pid is None
