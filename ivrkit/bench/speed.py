@@ -78,7 +78,8 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     commands the sinusoidal joints, then times, interleaved: (a) each Sim's ``step(interval)`` and
     ``render()``; (b) two bare ``getCameraImage`` calls of the robot URDF alone, posed like the
     simulated arm, in a pybullet client of its own, one after the other; (c) the vision pipeline
-    (:func:`ivrkit.vision.observe`) on the tick's images. The two Sims' images must be identical.
+    (:func:`ivrkit.vision.observe`) on each Sim's images, the two views at once for the first and
+    in turn for the second. The two Sims' images, and what vision makes of them, must be the same.
 
     Parameters
     ----------
@@ -105,9 +106,9 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     >>> section.rows[3].name, section.rows[3].value > 0
     ('vision tick / bare renders', True)
     """
-    on = {"ms": [], "cpu": []}
-    off = {"ms": [], "cpu": []}
-    bare_ms, vision_ms, vision_cpu_ms = [], [], []
+    on = {"ms": [], "cpu": [], "vision": [], "vision cpu": []}
+    off = {"ms": [], "cpu": [], "vision": [], "vision cpu": []}
+    bare_ms = []
     previous = None
     with Sim(image_size=image_size, parallel_render=True) as sim, \
             Sim(image_size=image_size, parallel_render=False) as serial, \
@@ -131,13 +132,20 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             start = time.perf_counter()
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
-            start, start_cpu = time.perf_counter(), time.process_time()
-            previous = observe(on["images"], sim.cameras, previous=previous).joints
-            vision_ms.append((time.perf_counter() - start) * 1000)
-            vision_cpu_ms.append((time.process_time() - start_cpu) * 1000)
+            seen = []
+            for world, times, parallel in ((sim, on, True), (serial, off, False)):
+                start, start_cpu = time.perf_counter(), time.process_time()
+                seen.append(observe(times["images"], world.cameras, previous=previous,
+                                    parallel=parallel))
+                times["vision"].append((time.perf_counter() - start) * 1000)
+                times["vision cpu"].append((time.process_time() - start_cpu) * 1000)
+            if not _same_observation(*seen):
+                raise RuntimeError(f"the two views' vision at once differs from in turn at "
+                                   f"t={sim.t:g} s: {seen[0]!r} vs {seen[1]!r}")
+            previous = seen[0].joints
     tick_ms, serial_ms, bare_ms = np.array(on["ms"]), np.array(off["ms"]), np.array(bare_ms)
-    vision_ms, size = np.array(vision_ms), f"{image_size} px"
-    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + vision_ms
+    vision_ms, size = np.array(on["vision"]), f"{image_size} px"
+    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + np.array(off["vision"])
 
     def factor(milliseconds):
         return float(interval * 1000 / max(np.median(milliseconds), 1e-3))
@@ -160,23 +168,41 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             note="median CPU time per tick, the render worker's included: what other "
                  "processes' load does not change"),
         _timing_row("vision pipeline per tick", vision_ms,
-                    note="vision.observe: spheres, joint angles, target, box"),
+                    note="vision.observe(parallel=True): spheres, joint angles, target, box"),
+        _timing_row("vision pipeline per tick, views in turn", off["vision"],
+                    note="vision.observe(parallel=False), same run"),
         Row("real-time factor, vision tick + vision pipeline", factor(loop_ms), "x",
             limit=LOOP_REAL_TIME_LIMIT, below=False, note="median wall-clock"),
         Row("real-time factor, vision tick + vision pipeline, CPU time",
-            factor(np.array(on["cpu"]) + np.array(vision_cpu_ms)), "x",
+            factor(np.array(on["cpu"]) + np.array(on["vision cpu"])), "x",
             note="median CPU time, the render worker's included"),
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
-            factor(serial_loop_ms), "x", note="parallel_render=False, same run"),
+            factor(serial_loop_ms), "x",
+            note="parallel_render=False, observe(parallel=False): all in turn, same run"),
         Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
             "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
                                  "two bare renders in turn"),
-        Row("cameras drawn at once vs in turn: ticks with different pixels", 0.0, "",
+        Row("at once vs in turn: ticks with different pixels or vision", 0.0, "",
             note=f"all {ticks} ticks compared (the bench raises if any differs)"),
         Row("render worker start-up", startup, "ms",
             note="the first two render() calls of a new Sim, less two later ones"),
     ]
     return Section("tick", f"Speed: one vision tick ({ticks} ticks, {size})", rows)
+
+
+def _same_observation(a, b):
+    """Whether two :class:`ivrkit.vision.Observation` hold the same numbers, bit for bit."""
+    def same(x, y):
+        if x is None or y is None:
+            return x is y
+        return np.array_equal(x, y, equal_nan=True)
+
+    pairs = [(a.joints, b.joints), (a.target, b.target), (a.box, b.box)]
+    pairs += [(a.spheres[c], b.spheres.get(c)) for c in a.spheres]
+    for view_a, view_b in zip(a.pixels, b.pixels):
+        pairs += [(view_a[k], view_b.get(k)) for k in view_a]
+    return (a.spheres.keys() == b.spheres.keys() and all(same(x, y) for x, y in pairs)
+            and [v.keys() for v in a.pixels] == [v.keys() for v in b.pixels])
 
 
 def _startup_ms(sim):

@@ -1,7 +1,10 @@
 """One control tick's vision: :func:`observe` runs every stage on a pair of images at once.
 
 Each image is converted to HSV and labelled once (:func:`ivrkit.vision.classify`), then the
-spheres are located and the angles fitted, and the orange sphere and box found and located.
+spheres are located and the angles fitted, and the orange sphere and box found and located. What
+each image needs alone (labels, sphere discs, the orange pieces) is done for the two images at once
+where a second core is free, as :meth:`ivrkit.Sim.render` draws the two cameras (same switch:
+``IVRKIT_PARALLEL_RENDER``); the results are the same either way.
 
 >>> import ivrkit
 >>> import numpy as np
@@ -20,9 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ivrkit.checks import check_array
+from ivrkit.render import PARALLEL_MODES, parallel_wanted
 from ivrkit.vision.angles import METHODS, _joint_angles
 from ivrkit.vision.colours import _classify
-from ivrkit.vision.reconstruction import _check_cameras, _check_images, _locate_spheres
+from ivrkit.vision.reconstruction import (_check_cameras, _check_images, _locate_spheres,
+                                          _sphere_discs)
 from ivrkit.vision.target import _detect, _locate_box, _locate_target
 
 
@@ -60,7 +65,7 @@ class Observation:
                 f"target={text(self.target)}, box={text(self.box)})")
 
 
-def observe(images, cameras, *, previous=None, method="least_squares"):
+def observe(images, cameras, *, previous=None, method="least_squares", parallel="auto"):
     """Run the whole vision of one tick: spheres, joint angles, target and box.
 
     The same as :func:`locate_spheres`, :func:`joint_angles`, :func:`locate_target` and
@@ -74,6 +79,10 @@ def observe(images, cameras, *, previous=None, method="least_squares"):
         The previous tick's joint estimate, for :func:`joint_angles`.
     method : {"least_squares", "closed_form"}
         How :func:`joint_angles` computes the angles.
+    parallel : {"auto", True, False}
+        Whether each image's own share (labels, sphere discs, orange pieces) is done for both at
+        once, the second image's in a thread; ``"auto"`` as ``Sim(parallel_render="auto")``
+        decides. The result is the same.
 
     Returns
     -------
@@ -82,7 +91,8 @@ def observe(images, cameras, *, previous=None, method="least_squares"):
     Raises
     ------
     TypeError, ValueError
-        If ``images`` or ``cameras`` is not a valid pair, or ``previous`` or ``method`` is bad.
+        If ``images`` or ``cameras`` is not a valid pair, or ``previous``, ``method`` or
+        ``parallel`` is bad.
 
     >>> import ivrkit
     >>> with ivrkit.Sim(image_size=800) as sim:
@@ -94,10 +104,34 @@ def observe(images, cameras, *, previous=None, method="least_squares"):
     previous = None if previous is None else check_array("previous", previous, (3,))
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
-    labelled_images = [_classify(image) for image in images]
-    spheres, uv = _locate_spheres(labelled_images, cameras)
-    orange = [_detect(labelled) for labelled in labelled_images]
+    if not (isinstance(parallel, bool) or parallel == "auto"):
+        raise ValueError(f"parallel must be one of {PARALLEL_MODES!r}, got {parallel!r}")
+    views = _views(images, parallel_wanted(parallel))
+    labelled_images, orange = [v[0] for v in views], [v[2] for v in views]
+    spheres, uv = _locate_spheres(labelled_images, cameras, [v[1] for v in views])
     pixels = tuple(dict(uv[k], target=orange[k].target, box=orange[k].box) for k in (0, 1))
     return Observation(spheres=spheres, joints=_joint_angles(spheres, previous, method),
                        target=_locate_target(orange, cameras), box=_locate_box(orange, cameras),
                        pixels=pixels)
+
+
+def _one_view(image):
+    """One image's share of the work: its labels, sphere discs, and orange target and box."""
+    labelled = _classify(image)
+    return labelled, _sphere_discs(labelled), _detect(labelled)
+
+
+_POOL = []  # the thread that does the second view's share, made on first use
+
+
+def _views(images, parallel):
+    """:func:`_one_view` of each image; in ``parallel``, the second in a thread meanwhile (OpenCV
+    and NumPy let go of the GIL in their work on whole images)."""
+    if not parallel:
+        return [_one_view(image) for image in images]
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="ivrkit-vision"))
+    second = _POOL[0].submit(_one_view, images[1])
+    return [_one_view(images[0]), second.result()]
