@@ -1,8 +1,9 @@
 """Drawing the world's cameras with pybullet's CPU renderer, in this process or in a worker.
 
 pybullet's TinyRenderer draws on one core, so :class:`ivrkit.Sim` draws its two cameras at once
-where a second core is free: camera 2 in a :class:`RenderWorker` (a process holding a mirror of the
-world: the same URDFs, the same camera and light), camera 1 in the Sim's own process. Before each
+where a second core is free (its :class:`PairRenderer`): camera 2 in a :class:`RenderWorker` (a
+process holding a mirror of the world: the same URDFs, the same camera and light), camera 1 in the
+Sim's own process. Before each
 render the worker is sent the pose of everything that moves (every joint position, the orange
 sphere's and box's poses) and the ambient light, so its pixels are bit-identical to the ones the
 Sim's own client draws (``tests/test_render.py`` compares them).
@@ -179,6 +180,66 @@ def parallel_wanted(setting):
         return value == "1"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return (cores or 1) > 1
+
+
+class PairRenderer:
+    """Draws the world's two cameras: in turn, or at once with a :class:`RenderWorker`.
+
+    With ``parallel``, the first :meth:`render` launches the worker and draws both cameras here
+    meanwhile; from the second on, the worker draws camera 2 while this process draws camera 1.
+    If the worker stops, camera 2 is drawn here from then on; an interrupt that leaves it out of
+    step stops it, and the next render starts another.
+
+    Parameters
+    ----------
+    robot : {"coloured", "black"}
+    size : int, pixels
+    views, projections : two sequences of 16 float each
+        The cameras' OpenGL matrices.
+    parallel : bool
+    """
+
+    def __init__(self, robot, size, views, projections, *, parallel):
+        self.robot, self.size, self.views, self.projections = robot, size, views, projections
+        self.parallel, self._worker = parallel, None
+
+    @property
+    def worker_pid(self):
+        """The worker's process id while one runs, else None."""
+        worker = self._worker
+        return None if worker is None or worker.closed else worker.pid
+
+    def render(self, client, bodies, light):
+        """Both cameras of the world in ``client`` under ``light``: two ``(H, W, 3) uint8``."""
+        worker = self._worker
+        if worker is not None and not worker.closed:
+            try:
+                worker.request(pose(client, bodies), light.ambient)
+                first = self.draw(client, 0, light)[0]
+                return first, worker.result()
+            except RuntimeError:  # the worker stopped: draw camera 2 here from now on
+                pass
+            except BaseException:  # an interrupt; a worker that lost its stream starts again
+                self._worker = None if worker.closed else worker
+                raise
+        elif self.parallel and worker is None:
+            try:
+                self._worker = RenderWorker(self.robot, self.size, self.views[1],
+                                            self.projections[1], diffuse=light.diffuse,
+                                            specular=light.specular, direction=light.direction)
+            except (OSError, RuntimeError):  # no process to be had: draw both here
+                self.parallel = False
+        return tuple(self.draw(client, camera, light)[0] for camera in (0, 1))
+
+    def draw(self, client, camera, light, flags=None):
+        """One camera here (:func:`draw`)."""
+        return draw(client, self.size, self.views[camera], self.projections[camera], light,
+                    flags)
+
+    def close(self):
+        """Stop the worker, if one runs."""
+        if self._worker is not None:
+            self._worker.close()
 
 
 class RenderWorker:

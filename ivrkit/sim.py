@@ -25,8 +25,8 @@ import numpy as np
 from ivrkit import geometry, trajectories
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
-from ivrkit.render import (FAR, NEAR, PARALLEL_MODES, ROBOTS, Light, RenderWorker, depth_map,
-                           draw, load_world, parallel_wanted, pose, pybullet)
+from ivrkit.render import (FAR, NEAR, PARALLEL_MODES, ROBOTS, Light, PairRenderer, depth_map,
+                           load_world, parallel_wanted, pybullet)
 
 
 LIGHTING_MODES = ("fixed", "varying")
@@ -171,8 +171,6 @@ class Sim:
         self.config = SimConfig(image_size=image_size, lighting=lighting, robot=robot, **options)
         self.cameras = default_cameras(self.config.image_size)
         self._steps = 0
-        self._parallel = parallel_wanted(self.config.parallel_render)
-        self._worker = None
         self._client = pybullet.connect(pybullet.DIRECT)
         try:
             self._build()
@@ -191,6 +189,9 @@ class Sim:
         self._view = [cam.gl_view_matrix() for cam in self.cameras]
         self._projection = [cam.gl_projection_matrix(near=NEAR, far=FAR)
                             for cam in self.cameras]
+        self._renderer = PairRenderer(self.config.robot, self.config.image_size, self._view,
+                                      self._projection,
+                                      parallel=parallel_wanted(self.config.parallel_render))
         self._command = np.zeros(4)
         self._drive()
         self._place_targets()
@@ -206,8 +207,7 @@ class Sim:
     @property
     def render_worker_pid(self):
         """The render worker's process id while one runs, else None (for tests and the bench)."""
-        worker = self._worker
-        return None if worker is None or worker.closed else worker.pid
+        return self._renderer.worker_pid
 
     @property
     def closed(self):
@@ -283,27 +283,7 @@ class Sim:
             Camera 1's image, then camera 2's.
         """
         self._check_open()
-        worker = self._worker
-        if worker is not None and not worker.closed:
-            try:
-                worker.request(pose(self._client, self._bodies), self._ambient())
-                first = self._render(0)[0]
-                return first, worker.result()
-            except RuntimeError:  # the worker stopped: draw camera 2 here from now on
-                pass
-            except BaseException:  # an interrupt; a worker that lost its stream starts again
-                self._worker = None if worker.closed else worker
-                raise
-        elif self._parallel and worker is None:
-            config = self.config
-            try:
-                self._worker = RenderWorker(config.robot, config.image_size, self._view[1],
-                                            self._projection[1], diffuse=config.diffuse,
-                                            specular=config.specular,
-                                            direction=config.light_direction)
-            except (OSError, RuntimeError):  # no process to be had: draw both here
-                self._parallel = False
-        return tuple(self._render(i)[0] for i in range(2))
+        return self._renderer.render(self._client, self._bodies, self._light())
 
     def segmentation(self):
         """Which part of the world each pixel shows, per camera (for tests and grading only).
@@ -323,7 +303,7 @@ class Sim:
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
         result = []
         for i in range(2):
-            image, seg = self._render(i, flags)
+            image, seg = self._renderer.draw(self._client, i, self._light(), flags)
             body = seg & ((1 << 24) - 1)
             link = (seg >> 24) - 1
             masks = {name: (body == self._robot) & (link == index)
@@ -364,8 +344,8 @@ class Sim:
 
     def close(self):
         """Stop the render worker, disconnect the pybullet client. Safe to call twice."""
-        if getattr(self, "_worker", None) is not None:
-            self._worker.close()
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
         if getattr(self, "_client", None) is not None:
             pybullet.disconnect(physicsClientId=self._client)
             self._client = None
@@ -436,8 +416,6 @@ class Sim:
             size, size)
         return on_sphere
 
-    def _render(self, camera, flags=None):
+    def _light(self):
         config = self.config
-        light = Light(self._ambient(), config.diffuse, config.specular, config.light_direction)
-        return draw(self._client, config.image_size, self._view[camera],
-                    self._projection[camera], light, flags)
+        return Light(self._ambient(), config.diffuse, config.specular, config.light_direction)
