@@ -105,6 +105,11 @@ def load_world(client, robot):
     Returns
     -------
     Bodies
+
+    >>> client = pybullet.connect(pybullet.DIRECT)
+    >>> load_world(client, "black")
+    Bodies(robot=0, target=1, box=2)
+    >>> pybullet.disconnect(client)
     """
     robot_id = pybullet.loadURDF(urdf_path(ROBOTS[robot]), useFixedBase=True,
                                  flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
@@ -114,7 +119,13 @@ def load_world(client, robot):
 
 def pose(client, bodies):
     """``(n + 14,) float``: every joint's position, then the sphere's and the box's position and
-    quaternion -- all that moves in the world."""
+    quaternion -- all that moves in the world.
+
+    >>> client = pybullet.connect(pybullet.DIRECT)
+    >>> pose(client, load_world(client, "coloured")).shape   # 5 joints, 2 x 7 of the bodies
+    (19,)
+    >>> pybullet.disconnect(client)
+    """
     joints = range(pybullet.getNumJoints(bodies.robot, physicsClientId=client))
     q = [state[0] for state in pybullet.getJointStates(bodies.robot, joints,
                                                        physicsClientId=client)]
@@ -126,7 +137,17 @@ def pose(client, bodies):
 
 
 def place(client, bodies, values):
-    """Put the world in ``client`` in the :func:`pose` ``values``."""
+    """Put the world in ``client`` in the :func:`pose` ``values``.
+
+    >>> client, mirror = (pybullet.connect(pybullet.DIRECT) for _ in range(2))
+    >>> bodies, copies = load_world(client, "coloured"), load_world(mirror, "coloured")
+    >>> pybullet.resetJointState(bodies.robot, 1, 0.7, physicsClientId=client)
+    >>> place(mirror, copies, pose(client, bodies))
+    >>> float(pose(mirror, copies)[1])
+    0.7
+    >>> pybullet.disconnect(client), pybullet.disconnect(mirror)
+    (None, None)
+    """
     joints = len(values) - 14
     for joint in range(joints):
         pybullet.resetJointState(bodies.robot, joint, values[joint], physicsClientId=client)
@@ -138,7 +159,18 @@ def place(client, bodies, values):
 
 
 def draw(client, size, view, projection, light, flags=None):
-    """Draw one camera: ``(size, size, 3) uint8`` RGB and the ``(size, size)`` segmentation."""
+    """Draw one camera: ``(size, size, 3) uint8`` RGB and the ``(size, size)`` segmentation.
+
+    >>> from ivrkit.camera import default_cameras
+    >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
+    >>> bodies = load_world(client, "coloured")
+    >>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
+    >>> image, seg = draw(client, 32, camera.gl_view_matrix(),
+    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR), light)
+    >>> image.shape, image.dtype, seg.shape
+    ((32, 32, 3), dtype('uint8'), (32, 32))
+    >>> pybullet.disconnect(client)
+    """
     flags = pybullet.ER_NO_SEGMENTATION_MASK if flags is None else flags
     _, _, rgba, _, seg = pybullet.getCameraImage(
         size, size, view, projection, lightDirection=list(light.direction),
@@ -150,7 +182,17 @@ def draw(client, size, view, projection, light, flags=None):
 
 
 def depth_map(client, size, view, projection):
-    """``(size, size)`` float: each pixel's surface distance along the optical axis, metres."""
+    """``(size, size)`` float: each pixel's surface distance along the optical axis, metres.
+
+    >>> from ivrkit.camera import default_cameras
+    >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
+    >>> bodies = load_world(client, "coloured")
+    >>> depth = depth_map(client, 32, camera.gl_view_matrix(),
+    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR))
+    >>> bool(NEAR < depth.min() < depth.max() <= FAR)
+    True
+    >>> pybullet.disconnect(client)
+    """
     _, _, _, buffer, _ = pybullet.getCameraImage(
         size, size, view, projection, renderer=pybullet.ER_TINY_RENDERER,
         flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=client)

@@ -115,6 +115,12 @@ HEADLINES = (
     Headline("vision tick + vision pipeline, real-time factor, wall clock / CPU time", "tick",
              ("real-time factor, vision tick + vision pipeline",
               "real-time factor, vision tick + vision pipeline, CPU time")),
+    Headline("vision tick + vision pipeline, real-time factor, at once / in turn "
+             "(parallel_render)", "tick",
+             ("real-time factor, vision tick + vision pipeline",
+              "real-time factor, vision tick + vision pipeline, cameras drawn in turn")),
+    Headline("vision tick + vision pipeline / two bare renders in turn", "tick",
+             ("vision tick + vision pipeline / bare renders",)),
     Headline("the solution notebooks, executed headless, in total", "notebooks",
              ("all notebooks, total",)),
 )
