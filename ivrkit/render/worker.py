@@ -1,31 +1,12 @@
-"""Drawing the world's cameras with pybullet's CPU renderer, in this process or in a worker.
+"""The render worker: a process with a mirror of the world that draws camera 2 on request.
 
-pybullet's TinyRenderer draws on one core, so :class:`ivrkit.Sim` draws its two cameras at once
-where a second core is free (its :class:`PairRenderer`): camera 2 in a :class:`RenderWorker` (a
-process holding a mirror of the world: the same URDFs, the same camera and light), camera 1 in the
-Sim's own process. Before each
-render the worker is sent the pose of everything that moves (every joint position, the orange
-sphere's and box's poses) and the ambient light, so its pixels are bit-identical to the ones the
-Sim's own client draws (``tests/test_render.py`` compares them).
-
-The worker is a fresh Python (``sys.executable``) that imports only this module and pybullet; it
-reads requests from its stdin and writes raw RGB bytes to its stdout. It starts without re-running
-the caller's script (as multiprocessing's "spawn" would, for a script without a ``__main__``
-guard), ignores Ctrl-C (the Sim's process handles it), and exits on end of file: when
-:meth:`RenderWorker.close` runs, and when the Sim's process dies, however it dies.
-
->>> from ivrkit.camera import default_cameras
->>> camera = default_cameras(32)[1]
->>> view, projection = camera.gl_view_matrix(), camera.gl_projection_matrix(NEAR, FAR)
->>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
->>> with RenderWorker("coloured", 32, view, projection) as worker:
-...     client = pybullet.connect(pybullet.DIRECT)
-...     bodies = load_world(client, "coloured")
-...     worker.request(pose(client, bodies), light.ambient)
-...     there, here = worker.result(), draw(client, 32, view, projection, light)[0]
-...     pybullet.disconnect(client)
->>> there.shape, bool((there == here).all())
-((32, 32, 3), True)
+The worker is a fresh Python (``sys.executable``) that imports only ivrkit's lower layers and
+pybullet; it reads requests from its stdin and writes raw RGB bytes to its stdout (a pipe costs
+about 0.4 ms an 800 px image; shared memory would save 0.2 ms of a 17 ms render, and need a
+resource tracker). It starts without re-running the caller's script (as multiprocessing's "spawn"
+would, for a script without a ``__main__`` guard), ignores Ctrl-C (the Sim's process handles it),
+and exits on end of file: when :meth:`RenderWorker.close` runs, and when the Sim's process dies,
+however it dies.
 """
 
 import json
@@ -34,170 +15,16 @@ import struct
 import subprocess
 import sys
 import threading
-from dataclasses import dataclass
 
 import numpy as np
 
 from ivrkit.checks import check_choice
-from ivrkit.data import urdf_path
-
-
-def import_pybullet():
-    """Import pybullet without the build-time banner its C code writes to stderr.
-
-    In a notebook that banner shows as a red stderr box above the first output, which students
-    read as an error.
-
-    >>> import_pybullet().__name__
-    'pybullet'
-    """
-    if "pybullet" in sys.modules:
-        return sys.modules["pybullet"]
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            import pybullet
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-    return pybullet
-
-
-pybullet = import_pybullet()
-
-#: The two robots, and the URDF each is built from: ``"black"`` is option 4.3's arm, its joint
-#: spheres the links' near-black.
-ROBOTS = {"coloured": "robot", "black": "robot_black"}
-
-#: The renderer's clipping planes, metres from the camera.
-NEAR, FAR = 1.0, 60.0
+from ivrkit.render.scene import Light, draw, load_world, place, pose, pybullet
 
 #: The values of ``SimConfig.parallel_render``, and the environment variable that sets what
 #: ``"auto"`` means (``"0"`` off, ``"1"`` on, ``"auto"`` or unset: on with more than one core).
 PARALLEL_MODES = ("auto", True, False)
 PARALLEL_VARIABLE = "IVRKIT_PARALLEL_RENDER"
-
-
-@dataclass(frozen=True)
-class Light:
-    """One render's light: pybullet's coefficients and the direction towards the light."""
-
-    ambient: float
-    diffuse: float
-    specular: float
-    direction: tuple
-
-
-@dataclass(frozen=True)
-class Bodies:
-    """pybullet's ids of the world's three bodies in one client."""
-
-    robot: int
-    target: int
-    box: int
-
-
-def load_world(client, robot):
-    """Load the robot (``"coloured"`` or ``"black"``), the orange sphere and the box.
-
-    Returns
-    -------
-    Bodies
-
-    >>> client = pybullet.connect(pybullet.DIRECT)
-    >>> load_world(client, "black")
-    Bodies(robot=0, target=1, box=2)
-    >>> pybullet.disconnect(client)
-    """
-    robot_id = pybullet.loadURDF(urdf_path(ROBOTS[robot]), useFixedBase=True,
-                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
-    return Bodies(robot_id, pybullet.loadURDF(urdf_path("target_sphere"), physicsClientId=client),
-                  pybullet.loadURDF(urdf_path("box"), physicsClientId=client))
-
-
-def pose(client, bodies):
-    """``(n + 14,) float``: every joint's position, then the sphere's and the box's position and
-    quaternion -- all that moves in the world.
-
-    >>> client = pybullet.connect(pybullet.DIRECT)
-    >>> pose(client, load_world(client, "coloured")).shape   # 5 joints, 2 x 7 of the bodies
-    (19,)
-    >>> pybullet.disconnect(client)
-    """
-    joints = range(pybullet.getNumJoints(bodies.robot, physicsClientId=client))
-    q = [state[0] for state in pybullet.getJointStates(bodies.robot, joints,
-                                                       physicsClientId=client)]
-    for body in (bodies.target, bodies.box):
-        position, orientation = pybullet.getBasePositionAndOrientation(body,
-                                                                       physicsClientId=client)
-        q += list(position) + list(orientation)
-    return np.array(q, dtype=float)
-
-
-def place(client, bodies, values):
-    """Put the world in ``client`` in the :func:`pose` ``values``.
-
-    >>> client, mirror = (pybullet.connect(pybullet.DIRECT) for _ in range(2))
-    >>> bodies, copies = load_world(client, "coloured"), load_world(mirror, "coloured")
-    >>> pybullet.resetJointState(bodies.robot, 1, 0.7, physicsClientId=client)
-    >>> place(mirror, copies, pose(client, bodies))
-    >>> float(pose(mirror, copies)[1])
-    0.7
-    >>> pybullet.disconnect(client), pybullet.disconnect(mirror)
-    (None, None)
-    """
-    joints = len(values) - 14
-    for joint in range(joints):
-        pybullet.resetJointState(bodies.robot, joint, values[joint], physicsClientId=client)
-    for k, body in enumerate((bodies.target, bodies.box)):
-        start = joints + 7 * k
-        pybullet.resetBasePositionAndOrientation(body, values[start:start + 3].tolist(),
-                                                 values[start + 3:start + 7].tolist(),
-                                                 physicsClientId=client)
-
-
-def draw(client, size, view, projection, light, flags=None):
-    """Draw one camera: ``(size, size, 3) uint8`` RGB and the ``(size, size)`` segmentation.
-
-    >>> from ivrkit.camera import default_cameras
-    >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
-    >>> bodies = load_world(client, "coloured")
-    >>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
-    >>> image, seg = draw(client, 32, camera.gl_view_matrix(),
-    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR), light)
-    >>> image.shape, image.dtype, seg.shape
-    ((32, 32, 3), dtype('uint8'), (32, 32))
-    >>> pybullet.disconnect(client)
-    """
-    flags = pybullet.ER_NO_SEGMENTATION_MASK if flags is None else flags
-    _, _, rgba, _, seg = pybullet.getCameraImage(
-        size, size, view, projection, lightDirection=list(light.direction),
-        lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
-        lightSpecularCoeff=light.specular, shadow=0, renderer=pybullet.ER_TINY_RENDERER,
-        flags=flags, physicsClientId=client)
-    image = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
-    return image, np.asarray(seg).reshape(size, size)
-
-
-def depth_map(client, size, view, projection):
-    """``(size, size)`` float: each pixel's surface distance along the optical axis, metres.
-
-    >>> from ivrkit.camera import default_cameras
-    >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
-    >>> bodies = load_world(client, "coloured")
-    >>> depth = depth_map(client, 32, camera.gl_view_matrix(),
-    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR))
-    >>> bool(NEAR < depth.min() < depth.max() <= FAR)
-    True
-    >>> pybullet.disconnect(client)
-    """
-    _, _, _, buffer, _ = pybullet.getCameraImage(
-        size, size, view, projection, renderer=pybullet.ER_TINY_RENDERER,
-        flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=client)
-    buffer = np.asarray(buffer, dtype=float).reshape(size, size)
-    return FAR * NEAR / (FAR - (FAR - NEAR) * buffer)
 
 
 def parallel_wanted(setting):
@@ -308,12 +135,12 @@ class RenderWorker:
         settings = json.dumps([robot, size, [float(x) for x in view],
                                [float(x) for x in projection], float(diffuse), float(specular),
                                [float(x) for x in direction]]).encode()
-        package_parent = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             [package_parent] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
                                 if p]))
         self._process = subprocess.Popen(
-            [sys.executable, "-c", "from ivrkit.render import serve; serve()"],
+            [sys.executable, "-c", "from ivrkit.render.worker import serve; serve()"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
         self.pid = self._process.pid
         self._send(struct.pack("<I", len(settings)) + settings)
@@ -401,7 +228,7 @@ class RenderWorker:
 
 
 def serve():
-    """The worker's main loop: ``python -c "from ivrkit.render import serve; serve()"``.
+    """The worker's main loop: ``python -c "from ivrkit.render.worker import serve; serve()"``.
 
     Reads its settings, then requests, from stdin; writes one byte when ready, then each image's
     raw RGB bytes, to stdout. Returns at end of file on stdin.

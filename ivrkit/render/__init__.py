@@ -1,0 +1,34 @@
+"""Drawing the world's cameras with pybullet's CPU renderer, in this process or in a worker.
+
+pybullet's TinyRenderer draws on one core, so :class:`ivrkit.Sim` draws its two cameras at once
+where a second core is free (its :class:`PairRenderer`): camera 2 in a :class:`RenderWorker` (a
+process holding a mirror of the world: the same URDFs, the same camera and light), camera 1 in the
+Sim's own process. Before each render the worker is sent the pose of everything that moves (every
+joint position, the orange sphere's and box's poses) and the ambient light, so its pixels are
+bit-identical to the ones the Sim's own client draws (``tests/test_render.py`` compares them).
+
+The modules, in data-flow order: :mod:`~ivrkit.render.scene` (the bodies, their pose, one
+camera's image) and :mod:`~ivrkit.render.worker` (the worker process, and the switch).
+
+>>> from ivrkit.camera import default_cameras
+>>> camera = default_cameras(32)[1]
+>>> view, projection = camera.gl_view_matrix(), camera.gl_projection_matrix(NEAR, FAR)
+>>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
+>>> with RenderWorker("coloured", 32, view, projection) as worker:
+...     client = pybullet.connect(pybullet.DIRECT)
+...     bodies = load_world(client, "coloured")
+...     worker.request(pose(client, bodies), light.ambient)
+...     there, here = worker.result(), draw(client, 32, view, projection, light)[0]
+...     pybullet.disconnect(client)
+>>> there.shape, bool((there == here).all())
+((32, 32, 3), True)
+"""
+
+from ivrkit.render.scene import (FAR, NEAR, ROBOTS, Bodies, Light, depth_map, draw, import_pybullet,
+                                 load_world, place, pose, pybullet)
+from ivrkit.render.worker import (PARALLEL_MODES, PARALLEL_VARIABLE, PairRenderer, RenderWorker,
+                                  parallel_wanted, serve)
+
+__all__ = ["FAR", "NEAR", "PARALLEL_MODES", "PARALLEL_VARIABLE", "ROBOTS", "Bodies", "Light",
+           "PairRenderer", "RenderWorker", "depth_map", "draw", "import_pybullet", "load_world",
+           "parallel_wanted", "place", "pose", "pybullet", "serve"]
