@@ -249,3 +249,24 @@ def test_grading_jobs_turn_it_off(monkeypatch):
         sim.render()
         sim.render()
         assert sim.render_worker_pid is None
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_copy_draws_itself_and_leaves_the_worker_alone():
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        sim.render()
+        sim.render()
+        pid = sim.render_worker_pid
+        child = os.fork()
+        if child == 0:  # the copy: closing its Sim must not stop the parent's worker
+            code = 0
+            try:
+                sim.render()
+                sim.close()
+            except BaseException:
+                code = 1
+            os._exit(code)
+        _, status = os.waitpid(child, 0)
+        assert os.WEXITSTATUS(status) == 0
+        assert running(pid) and sim.render_worker_pid == pid
+        assert_same(sim.render(), serial.render(), "after a forked copy closed")

@@ -81,6 +81,9 @@ class PairRenderer:
     def render(self, client, bodies, light):
         """Both cameras of the world in ``client`` under ``light``: two ``(H, W, 3) uint8``."""
         worker = self._worker
+        if worker is not None and worker._owner != os.getpid():
+            worker = self._worker = None  # a forked copy of the Sim draws both itself
+            self.parallel = False
         if worker is not None and not worker.closed:
             try:
                 worker.request(pose(client, bodies), light.ambient)
@@ -142,7 +145,7 @@ class RenderWorker:
         self._process = subprocess.Popen(
             [sys.executable, "-c", "from ivrkit.render.worker import serve; serve()"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
-        self.pid = self._process.pid
+        self.pid, self._owner = self._process.pid, os.getpid()
         self._send(struct.pack("<I", len(settings)) + settings)
 
     def request(self, values, ambient):
@@ -180,7 +183,7 @@ class RenderWorker:
     def close(self):
         """Stop the worker and wait for it to exit (so it leaves no zombie). Safe to call twice."""
         process, self._process = self._process, None
-        if process is None:
+        if process is None or os.getpid() != self._owner:  # a forked copy leaves it alone
             return
         for stream in (process.stdin, process.stdout):
             try:
