@@ -2,9 +2,10 @@
 
 Each image is converted to HSV and labelled once (:func:`ivrkit.vision.classify`), then the
 spheres are located and the angles fitted, and the orange sphere and box found and located. What
-each image needs alone (labels, sphere discs, the orange pieces) is done for the two images at once
-where a second core is free, as :meth:`ivrkit.Sim.render` draws the two cameras (same switch:
-``IVRKIT_PARALLEL_RENDER``); the results are the same either way.
+each image needs alone (labels, sphere discs, the orange pieces) can be done for the two images at
+once, the second in a thread (``parallel=True``); the results are the same. It is off by default:
+on the 2-core machine it measured no faster (15.9 ms a tick against 15.4 ms in turn, median of 150
+interleaved, CPU 7.8 ms against 7.7 ms), the work being many small steps that hold the GIL.
 
 >>> import ivrkit
 >>> import numpy as np
@@ -65,7 +66,7 @@ class Observation:
                 f"target={text(self.target)}, box={text(self.box)})")
 
 
-def observe(images, cameras, *, previous=None, method="least_squares", parallel="auto"):
+def observe(images, cameras, *, previous=None, method="least_squares", parallel=False):
     """Run the whole vision of one tick: spheres, joint angles, target and box.
 
     The same as :func:`locate_spheres`, :func:`joint_angles`, :func:`locate_target` and
@@ -79,10 +80,10 @@ def observe(images, cameras, *, previous=None, method="least_squares", parallel=
         The previous tick's joint estimate, for :func:`joint_angles`.
     method : {"least_squares", "closed_form"}
         How :func:`joint_angles` computes the angles.
-    parallel : {"auto", True, False}
+    parallel : {False, True, "auto"}
         Whether each image's own share (labels, sphere discs, orange pieces) is done for both at
-        once, the second image's in a thread; ``"auto"`` as ``Sim(parallel_render="auto")``
-        decides. The result is the same.
+        once, the second image's in a thread; ``"auto"``: as ``Sim(parallel_render="auto")``
+        decides. The result is the same (default False: see the module docstring).
 
     Returns
     -------
