@@ -78,8 +78,8 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     commands the sinusoidal joints, then times, interleaved: (a) each Sim's ``step(interval)`` and
     ``render()``; (b) two bare ``getCameraImage`` calls of the robot URDF alone, posed like the
     simulated arm, in a pybullet client of its own, one after the other; (c) the vision pipeline
-    (:func:`ivrkit.vision.observe`) on each Sim's images, the two views at once for the first and
-    in turn for the second. The two Sims' images, and what vision makes of them, must be the same.
+    (:func:`ivrkit.vision.observe`) on each Sim's images, the second view in a thread for the first
+    Sim's (``parallel=True``) and in turn, observe's default, for the second's. The two Sims' images, and what vision makes of them, must be the same.
 
     Parameters
     ----------
@@ -144,8 +144,9 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
                                    f"t={sim.t:g} s: {seen[0]!r} vs {seen[1]!r}")
             previous = seen[0].joints
     tick_ms, serial_ms, bare_ms = np.array(on["ms"]), np.array(off["ms"]), np.array(bare_ms)
-    vision_ms, size = np.array(on["vision"]), f"{image_size} px"
-    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + np.array(off["vision"])
+    # observe's default does the views in turn (its thread measured no faster): both loops add it.
+    vision_ms, size = np.array(off["vision"]), f"{image_size} px"
+    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + vision_ms
 
     def factor(milliseconds):
         return float(interval * 1000 / max(np.median(milliseconds), 1e-3))
@@ -168,9 +169,9 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             note="median CPU time per tick, the render worker's included: what other "
                  "processes' load does not change"),
         _timing_row("vision pipeline per tick", vision_ms,
-                    note="vision.observe(parallel=True): spheres, joint angles, target, box"),
-        _timing_row("vision pipeline per tick, views in turn", off["vision"],
-                    note="vision.observe(parallel=False), same run"),
+                    note="vision.observe: spheres, joint angles, target, box"),
+        _timing_row("vision pipeline per tick, the second view in a thread", on["vision"],
+                    note="vision.observe(parallel=True), same run, interleaved"),
         Row("real-time factor, vision tick + vision pipeline", factor(loop_ms), "x",
             limit=LOOP_REAL_TIME_LIMIT, below=False, note="median wall-clock"),
         Row("real-time factor, vision tick + vision pipeline, CPU time",
@@ -178,7 +179,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             note="median CPU time, the render worker's included"),
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
             factor(serial_loop_ms), "x",
-            note="parallel_render=False, observe(parallel=False): all in turn, same run"),
+            note="parallel_render=False, same run"),
         Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
             "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
                                  "two bare renders in turn"),
