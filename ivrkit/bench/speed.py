@@ -119,11 +119,11 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         for _ in progress_bar(range(ticks), enabled=progress, description="vision ticks"):
             for world, times in ((sim, on), (serial, off)):
                 world.command(trajectories.sinusoidal_joints(world.t))
-                start, start_cpu = time.perf_counter(), _cpu_seconds(world)
+                start, start_cpu = time.perf_counter(), np.array(_cpu_seconds(world))
                 world.step(interval)
                 images = world.render()
                 times["ms"].append((time.perf_counter() - start) * 1000)
-                times["cpu"].append((_cpu_seconds(world) - start_cpu) * 1000)
+                times["cpu"].append((np.array(_cpu_seconds(world)) - start_cpu) * 1000)
                 times["images"] = images
             if not all(np.array_equal(a, b) for a, b in zip(on["images"], off["images"])):
                 raise RuntimeError(f"the cameras drawn at once differ from those drawn in turn "
@@ -147,6 +147,12 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     # observe's default does the views in turn (its thread measured no faster): both loops add it.
     vision_ms, size = np.array(off["vision"]), f"{image_size} px"
     loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + vision_ms
+    # (ticks, 2): this process's and the worker's CPU milliseconds. On two free cores a tick
+    # would take the longer of the two, then vision: a load-free estimate of the wall clock.
+    on_cpu = np.array(on["cpu"])
+    main_cpu, worker_cpu = on_cpu.mean(axis=0)
+    free_cores = interval * 1000 / max(max(main_cpu, worker_cpu)
+                                       + float(np.mean(off["vision cpu"])), 1e-3)
 
     def factor(milliseconds):
         return float(interval * 1000 / max(np.median(milliseconds), 1e-3))
@@ -164,7 +170,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             below=False, note=(f"{interval:g} s simulated / median wall-clock tick; best tick "
                                f"{interval * 1000 / tick_ms.min():.2f} x"),
             details={"best": float(interval * 1000 / tick_ms.min())}),
-        Row("real-time factor of a vision tick, CPU time", factor(on["cpu"]), "x",
+        Row("real-time factor of a vision tick, CPU time", factor(on_cpu.sum(axis=1)), "x",
             limit=REAL_TIME_LIMIT, below=False,
             note="median CPU time per tick, the render worker's included: what other "
                  "processes' load does not change"),
@@ -175,8 +181,15 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         Row("real-time factor, vision tick + vision pipeline", factor(loop_ms), "x",
             limit=LOOP_REAL_TIME_LIMIT, below=False, note="median wall-clock"),
         Row("real-time factor, vision tick + vision pipeline, CPU time",
-            factor(np.array(on["cpu"]) + np.array(on["vision cpu"])), "x",
+            factor(on_cpu.sum(axis=1) + np.array(off["vision cpu"])), "x",
             note="median CPU time, the render worker's included"),
+        Row("CPU per vision tick, this process", float(main_cpu), "ms",
+            note="parallel_render=True, mean: step, camera 1, the pose sent and camera 2 read"),
+        Row("CPU per vision tick, the render worker", float(worker_cpu), "ms",
+            note="mean over the run (/proc counts clock ticks; 0 where there is none)"),
+        Row("real-time factor, vision tick + vision pipeline, two free cores (estimate)",
+            free_cores, "x", limit=LOOP_REAL_TIME_LIMIT, below=False,
+            note="from CPU times, not measured: the longer process's CPU per tick, then vision's"),
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
             factor(serial_loop_ms), "x",
             note="parallel_render=False, same run"),
@@ -223,16 +236,16 @@ def _startup_ms(sim):
 
 
 def _cpu_seconds(sim):
-    """This process's CPU seconds, plus the render worker's where the OS says (Linux /proc)."""
-    seconds = time.process_time()
-    pid = sim.render_worker_pid
+    """This process's CPU seconds, and the render worker's where the OS says (Linux /proc, in
+    clock ticks: average it over many ticks), else 0."""
+    pid, worker = sim.render_worker_pid, 0.0
     if pid is not None:
         try:
             fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
-            seconds += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+            worker = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
         except (OSError, ValueError, IndexError):
             pass
-    return seconds
+    return time.process_time(), worker
 
 
 def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, progress=False):

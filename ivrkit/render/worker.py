@@ -262,7 +262,9 @@ def serve():
         light = Light(float(values[1]), diffuse, specular, tuple(direction))
         image, _ = draw(client, size, view, projection, light)
         try:
-            replies.write(values[:1].tobytes() + image.tobytes())
+            for part in (values[:1].tobytes(), memoryview(image).cast("B")):
+                while part:  # a raw write may take only some of the bytes
+                    part = part[replies.write(part):]
         except OSError:  # the Sim is gone
             return
 
