@@ -183,21 +183,27 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         Row("real-time factor, vision tick + vision pipeline, CPU time",
             factor(on_cpu.sum(axis=1) + np.array(off["vision cpu"])), "x",
             note="median CPU time, the render worker's included"),
-        Row("CPU per vision tick, this process", float(main_cpu), "ms",
-            note="parallel_render=True, mean: step, camera 1, the pose sent and camera 2 read"),
-        Row("CPU per vision tick, the render worker", float(worker_cpu), "ms",
-            note="mean over the run (/proc counts clock ticks; 0 where there is none)"),
-        Row("real-time factor, vision tick + vision pipeline, two free cores (estimate)",
-            free_cores, "x", limit=LOOP_REAL_TIME_LIMIT, below=False,
-            note="from CPU times, not measured: the longer process's CPU per tick, then vision's"),
+    ]
+    if worker_cpu > 0:  # the worker's CPU time is known (Linux)
+        rows += [
+            Row("CPU per vision tick, this process", float(main_cpu), "ms",
+                note="parallel_render=True, mean: step, camera 1, the pose sent, camera 2 read"),
+            Row("CPU per vision tick, the render worker", float(worker_cpu), "ms",
+                note="mean over the run (/proc counts in clock ticks)"),
+            Row("real-time factor, vision tick + vision pipeline, two free cores (estimate)",
+                free_cores, "x", limit=LOOP_REAL_TIME_LIMIT, below=False,
+                note="from CPU times, not measured: the longer process's CPU per tick, then "
+                     "vision's"),
+        ]
+    rows += [
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
             factor(serial_loop_ms), "x",
             note="parallel_render=False, same run"),
         Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
             "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
                                  "two bare renders in turn"),
-        Row("at once vs in turn: ticks with different pixels or vision", 0.0, "",
-            note=f"all {ticks} ticks compared (the bench raises if any differs)"),
+        Row("at once vs in turn: ticks with the same pixels and vision, bit for bit",
+            float(ticks), "ticks", note=f"of {ticks} (the bench raises at the first that differs)"),
         Row("render worker start-up", startup, "ms",
             note="the first two render() calls of a new Sim, less two later ones"),
     ]
