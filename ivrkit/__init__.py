@@ -2,7 +2,8 @@
 
 The data flows through the modules in this order::
 
-    geometry, data, camera, trajectories, world, sim (the world, its cameras, the simulation)
+    geometry, data, camera, trajectories, world, render, sim (the world, its cameras, the
+    simulation)
     -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
     -> vision/ (pixels -> 3-D positions, joint angles, the target)
     -> control/ (the closed loop, null space)
@@ -37,8 +38,8 @@ __all__ = ["Camera", "Sim", "SimConfig", "Truth", "World"]
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "checks", "geometry", "world", "data", "trajectories", "camera", "sim", "recorder", "progress",
-    "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
+    "checks", "geometry", "world", "data", "trajectories", "camera", "render", "sim", "recorder",
+    "progress", "kinematics", "workspace", "clearance", "vision", "control", "plots", "widgets",
     "coursework", "grading", "bench", "templates",
 }
 
