@@ -2,6 +2,7 @@
 
 - :mod:`ivrkit.bench.cli` — the command and :func:`measure`, which runs the sections;
 - :mod:`ivrkit.bench.accuracy` — vision, the FK table and control, against ground truth;
+- :mod:`ivrkit.bench.worlds` — vision and control across per-student worlds;
 - :mod:`ivrkit.bench.speed` — renders, the vision tick and the notebooks' run times;
 - :mod:`ivrkit.bench.results` — rows and sections, and their Markdown and JSON forms;
 - :mod:`ivrkit.bench.readme` — the README's headline table, written from a run.

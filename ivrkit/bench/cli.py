@@ -14,6 +14,9 @@ student report's figures and the course's requirements:
 - the original's options 4.1 (joint 1 moving) and 4.3 (black joints): every joint's RMSE and
   worst error over two motions under both lights, and each pipeline's ms per frame
   (:mod:`ivrkit.bench.options`; ``--quick`` leaves them out unless ``--only`` names them);
+- per-student worlds: vision and control in 20 worlds of :meth:`ivrkit.World.for_student` and
+  the original, and the null space's effect on the box's closest approach
+  (:mod:`ivrkit.bench.worlds`; left out by ``--quick`` unless ``--only`` names it);
 - the machine: CPU, cores, load, Python and package versions.
 
 ``--quick`` (about a minute) takes fewer samples and skips the notebooks and the varying
@@ -43,25 +46,27 @@ from pathlib import Path
 
 import numpy as np
 
-from ivrkit.bench import accuracy, options, readme, speed
+from ivrkit.bench import accuracy, options, readme, speed, worlds
 from ivrkit.bench.results import BenchResult, from_json, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
 SECTIONS = ("vision", "vision_varying", "fk", "control", "render", "tick", "notebooks",
-            "joint1_moving", "black_joints")
+            "joint1_moving", "black_joints", "worlds")
 
 #: The sections of the original's options 4.1 and 4.3 (:mod:`ivrkit.bench.options`), which
 #: ``--quick`` leaves out unless ``--only`` names them.
 OPTION_SECTIONS = ("joint1_moving", "black_joints")
 
 #: The sections ``--quick`` leaves out unless they are asked for by name.
-QUICK_SKIPS = ("vision_varying", "notebooks") + OPTION_SECTIONS
+QUICK_SKIPS = ("vision_varying", "notebooks", "worlds") + OPTION_SECTIONS
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
-         "render_repeats": 10, "ticks": 20, "options_seconds": 20.0, "options_rate": 5.0}
+         "render_repeats": 10, "ticks": 20, "options_seconds": 20.0, "options_rate": 5.0,
+         "worlds": 20, "worlds_vision_seconds": 10.0, "worlds_vision_rate": 1.0}
 FULL = {"vision_seconds": 30.0, "vision_rate": 10.0, "control_seconds": 30.0,
-        "render_repeats": 30, "ticks": 60, "options_seconds": 30.0, "options_rate": 10.0}
+        "render_repeats": 30, "ticks": 60, "options_seconds": 30.0, "options_rate": 10.0,
+        "worlds": 20, "worlds_vision_seconds": 20.0, "worlds_vision_rate": 2.0}
 
 
 def measure(*, quick=False, sections=None, solutions="solutions", progress=False,
@@ -121,6 +126,10 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
             seconds=sizes["options_seconds"], rate=sizes["options_rate"], progress=progress),
         "black_joints": lambda: options.measure_black(
             seconds=sizes["options_seconds"], rate=sizes["options_rate"], progress=progress),
+        "worlds": lambda: worlds.measure_worlds(
+            count=sizes["worlds"], vision_seconds=sizes["worlds_vision_seconds"],
+            vision_rate=sizes["worlds_vision_rate"], vision_loop=0 if quick else 2,
+            progress=progress),
     }
     start = time.perf_counter()
     machine = machine_info()
