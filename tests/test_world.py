@@ -14,7 +14,7 @@ from ivrkit.world import REPORT_CONFIGURATIONS, World, invariants
 COURSE = "ivr-test"
 #: The worlds every invariant is checked in (parametrised, so pytest-xdist can split them).
 STUDENTS = [f"s{2000000 + k}" for k in range(20)]
-#: The subset also run through the real pybullet loop, and through vision.
+#: The subset also run through the real pybullet loop.
 LOOP_STUDENTS = STUDENTS[:4]
 
 
@@ -55,7 +55,6 @@ def test_the_original_world_is_the_trajectories_exactly(rng):
 def test_the_near_box_variant_changes_only_the_box():
     original, near = World.original(), World.original(box="near")
     assert near.box_position != original.box_position
-    assert near == World(**{**near.__dict__, "box_position": near.box_position})
     for name in ("sinusoidal_joints", "joint1_moving", "target_position", "ambient_light",
                  "configurations"):
         assert getattr(near, name) == getattr(original, name), name
@@ -110,7 +109,7 @@ def test_the_null_space_moves_the_arm_away_from_the_box_in_the_real_loop(student
         f"{world}: expected tracking within {invariants.TRACKING_SLACK} m, got {tracking}")
 
 
-@pytest.mark.parametrize("student_id", ["original"] + LOOP_STUDENTS)
+@pytest.mark.parametrize("student_id", ["original"] + STUDENTS)
 def test_the_reference_vision_finds_the_angles_and_the_target(student_id):
     world = World.original() if student_id == "original" else world_of(student_id)
     with ivrkit.Sim(world=world) as sim:

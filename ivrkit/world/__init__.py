@@ -11,7 +11,9 @@ The modules, in the order a world is made:
 - :mod:`ivrkit.world.model` — :class:`World`, with :meth:`World.original` (the report's world,
   the default everywhere) and :meth:`World.for_student` (a seeded variant).
 
-This package lists their public names.
+This package lists the names a world is made of; the invariants, the predictor and the drawing
+are imported from their modules (they load SymPy, through :mod:`ivrkit.kinematics`, so
+``import ivrkit`` leaves them until a student's world is drawn or checked).
 
 >>> World.original().name
 'original'

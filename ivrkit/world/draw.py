@@ -3,7 +3,8 @@
 Every draw takes numbers from one ``numpy.random.Generator`` (seeded by
 :meth:`ivrkit.World.for_student` from a SHA-256 of the course and the student's id), part by
 part, and a part that breaks an invariant of :mod:`ivrkit.world.invariants` is drawn again from
-the same generator, so the same seed always ends at the same world. The ranges keep the
+the same generator, so the same seed always ends at the same world (a part that fails
+:data:`MAX_DRAWS` times raises a RuntimeError: a bug in the ranges, never met in practice). The ranges keep the
 assignment's character (the report's world is inside or at the edge of each):
 
 - :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2–4 swing 60–100 % of their ±π/2 limits
@@ -58,6 +59,9 @@ BOX_RADII = (0.3, 1.2)
 LIGHT_MEANS = (0.3, 0.5)
 LIGHT_AMPLITUDES = (0.2, 0.35)
 LIGHT_PERIODS = invariants.LIGHT_PERIODS
+#: Decimals every drawn number is rounded to (1 µm, 1 µrad, 1 µs): last-bit differences between
+#: machines' floating point (the box's place comes out of a simulated arm) never reach the key.
+DIGITS = 6
 #: Give up after this many draws of one part (a bug, not bad luck: parts pass within a few).
 MAX_DRAWS = 200
 
@@ -84,7 +88,7 @@ def draw_signals(rng):
 
 def _signals(rng):
     amplitudes = _HALF_PI * rng.uniform(*JOINT_AMPLITUDES, 3) * rng.choice([-1.0, 1.0], 3)
-    return JointSignals((0.0, *amplitudes), (1.0, *rng.uniform(*PERIODS, 3)))
+    return JointSignals(_angles((0.0, *amplitudes)), _round((1.0, *rng.uniform(*PERIODS, 3))))
 
 
 def draw_joint1(rng, signals):
@@ -95,8 +99,8 @@ def draw_joint1(rng, signals):
     """
     def draw(rng):
         amplitude = math.pi * rng.uniform(*JOINT1_AMPLITUDES) * rng.choice([-1.0, 1.0])
-        return JointSignals((amplitude, *signals.amplitudes[1:]),
-                            (rng.uniform(*PERIODS), *signals.periods[1:]))
+        return JointSignals(_angles((amplitude, *signals.amplitudes[1:])),
+                            _round((rng.uniform(*PERIODS), *signals.periods[1:])))
     return _until(rng, draw, lambda s: invariants.signal_invariants(s, "joint1_moving"))
 
 
@@ -123,7 +127,7 @@ def _target(rng):
     cosine = radii[0] * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
     sine = radii[1] * np.array([-math.sin(azimuth), math.cos(azimuth), 0.0])
     sine[2] = rng.uniform(*TARGET_TILT)
-    return Orbit(centre, cosine, sine, rng.uniform(*TARGET_PERIODS), rng.uniform(0, 2 * math.pi))
+    return _orbit(centre, cosine, sine, rng.uniform(*TARGET_PERIODS), rng.uniform(0, 2 * math.pi))
 
 
 def draw_box(rng, target):
@@ -148,6 +152,11 @@ def draw_box(rng, target):
     -------
     Orbit or None
         None if no draw passed (the caller draws another target).
+
+    >>> target = draw_target(np.random.default_rng(5))
+    >>> box = draw_box(np.random.default_rng(5), target)
+    >>> box.period == target.period
+    True
     """
     plain = kinematic_follow(target, target, seconds=invariants.APPROACH_WINDOW[1])
     for _ in range(MAX_DRAWS // 10):
@@ -183,7 +192,7 @@ def _box(rng, target, plain):
     phase = theta - 2 * math.pi * plain.t[tick] / target.period
     cosine, sine = a * math.cos(theta) - b * math.sin(theta), a * math.sin(theta) + b * math.cos(
         theta)
-    return Orbit(centre - a, cosine, sine, target.period, phase % (2 * math.pi))
+    return _orbit(centre - a, cosine, sine, target.period, phase % (2 * math.pi))
 
 
 def _link_point(q, tick, along, dt):
@@ -207,9 +216,11 @@ def draw_light(rng):
     """
     def draw(rng):
         mean = rng.uniform(*LIGHT_MEANS)
-        amplitude = min(rng.uniform(*LIGHT_AMPLITUDES), mean - invariants.LIGHT_RANGE[0],
-                        invariants.LIGHT_RANGE[1] - mean)
-        return LightSweep(mean, amplitude, rng.uniform(*LIGHT_PERIODS), rng.uniform(0, 2 * math.pi))
+        # 0.01 inside the range, so that rounding never puts the sweep on its edge.
+        amplitude = min(rng.uniform(*LIGHT_AMPLITUDES), mean - invariants.LIGHT_RANGE[0] - 0.01,
+                        invariants.LIGHT_RANGE[1] - mean - 0.01)
+        return LightSweep(*_round((mean, amplitude, rng.uniform(*LIGHT_PERIODS),
+                                   rng.uniform(0, 2 * math.pi))))
     return _until(rng, draw, invariants.light_invariants)
 
 
@@ -248,7 +259,24 @@ def draw_configurations(rng, target):
         return invariants.configuration_invariants([q], target)
     rows = [_until(rng, general, check) for _ in range(6)]
     rows += [_until(rng, turned(turn), check) for turn in turns]
-    return tuple(tuple(float(x) for x in q) for q in rows)
+    return tuple(_angles(q) for q in rows)
+
+
+def _round(values):
+    """``values`` rounded to :data:`DIGITS` decimals, as a tuple of floats."""
+    return tuple(round(float(v), DIGITS) for v in np.reshape(values, -1))
+
+
+def _angles(q):
+    """Joint angles rounded like :func:`_round`, but onto the limits where rounding passes them
+    (the report's exact ±π and ±π/2 stay exact)."""
+    limits = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+    return tuple(float(np.clip(r, low, high)) if not float(a) in (low, high) else float(a)
+                 for r, a, (low, high) in zip(_round(q), q, limits))
+
+
+def _orbit(centre, cosine, sine, period, phase):
+    return Orbit(_round(centre), _round(cosine), _round(sine), *_round((period, phase)))
 
 
 def _until(rng, draw, check):

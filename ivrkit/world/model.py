@@ -24,6 +24,7 @@ array([3. , 0. , 6.5])
 'original'
 """
 
+import functools
 import hashlib
 import json
 import math
@@ -32,7 +33,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ivrkit.checks import check_array, check_choice, check_q
-from ivrkit.world import draw, invariants
 from ivrkit.world.parts import JointSignals, LightSweep, Orbit
 
 #: What :meth:`World.for_student` hashes: the kit's name for this generator, the course and the
@@ -193,6 +193,8 @@ class World:
         ...
         ValueError: student_id must be a non-empty string without spaces at its ends, got ' s1'
         """
+        from ivrkit.world import draw  # on first use: it loads SymPy, import ivrkit does not
+
         student_id, course = _label("student_id", student_id), _label("course", course)
         text = SEED_TEXT.format(course=course, student_id=student_id)
         seed = int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:16], "big")
@@ -223,6 +225,8 @@ class World:
         >>> [i.name for i in World.original().check() if not i.holds][0]
         'sinusoidal_joints: lowest sphere above the floor'
         """
+        from ivrkit.world import invariants  # on first use, as in for_student
+
         return invariants.world_invariants(self)
 
     @property
@@ -257,7 +261,10 @@ def _label(name, value):
     return value
 
 
+@functools.lru_cache(maxsize=None)
 def _near_box(target):
+    from ivrkit.world import draw  # on first use, as in for_student
+
     box = draw.draw_box(np.random.default_rng(NEAR_BOX_SEED), target)
     if box is None:
         raise RuntimeError(f"no box path near the arm for the report's target (seed "
