@@ -104,20 +104,33 @@ def draw_joint1(rng, signals):
     return _until(rng, draw, lambda s: invariants.signal_invariants(s, "joint1_moving"))
 
 
-def draw_target(rng):
+def draw_target(rng, signals=None):
     """The target's path: a tilted ellipse about 4 m above the shoulder.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    signals : JointSignals, optional
+        Task 2.1's motion, if the arm on it must leave the target in view
+        (:func:`ivrkit.world.invariants.occlusion_invariants`).
 
     Returns
     -------
     Orbit
         Redrawn until the target's own path invariants hold (in the images, off the floor and
-        the base, out of reach for 5–40 % of its period).
+        the base, out of reach for 5–50 % of its period) and, given ``signals``, it stays in
+        view.
 
     >>> bool(draw_target(np.random.default_rng(2)).period >= 20.0)
     True
     """
-    return _until(rng, _target, lambda orbit: [
-        i for i in invariants.path_invariants(orbit, orbit) if i.name.startswith("target:")])
+    def check(orbit):
+        found = [i for i in invariants.path_invariants(orbit, orbit)
+                 if i.name.startswith("target:")]
+        if signals is not None and all(i.holds for i in found):
+            found += invariants.occlusion_invariants(signals, orbit)
+        return found
+    return _until(rng, _target, check)
 
 
 def _target(rng):

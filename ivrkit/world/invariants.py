@@ -15,6 +15,8 @@ margin by which it keeps it, so tests and the benchmark can assert and print the
   :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
   least :data:`NULLSPACE_GAIN` and tracks as well. Both are predicted by
   :func:`kinematic_follow`, the kit's control law on a perfect arm and perfect estimates;
+- **the target stays in view**: on task 2.1's motion the arm never covers more than a quarter
+  of the target's disc in either camera (:data:`TARGET_VISIBLE`);
 - **configurations** keep every sphere above the floor and each sphere visible, in at least
   one camera, by :data:`VISIBLE` of its disc (ray-cast against the arm's spheres and links);
 - **light** sweeps within :data:`LIGHT_RANGE` with a period in :data:`LIGHT_PERIODS`.
@@ -68,6 +70,10 @@ APPROACH_WINDOW = (4.0, 20.0)
 IMAGE_OVERLAP = 10.0
 #: Fraction of a sphere's disc that must show in at least one camera, per configuration.
 VISIBLE = 0.3
+#: The target's disc shows at least this fraction of itself in each camera over the first
+#: :data:`OCCLUSION_SECONDS` of task 2.1's motion.
+TARGET_VISIBLE = 0.75
+OCCLUSION_SECONDS = 30.0
 #: The light's coefficient stays within this, and its period within :data:`LIGHT_PERIODS`, s.
 LIGHT_RANGE = (0.05, 0.8)
 LIGHT_PERIODS = (6.0, 20.0)
@@ -322,7 +328,40 @@ def configuration_invariants(configurations, target):
                       True)]
 
 
-def _least_visible(q, target):
+def occlusion_invariants(signals, target):
+    """Whether the arm, on task 2.1's motion, leaves the target in view of both cameras.
+
+    The target is found by template matching in each image; where the arm covers much of it
+    in one camera the match slides off. Over :data:`OCCLUSION_SECONDS` (every 0.25 s) the
+    target's disc must show :data:`TARGET_VISIBLE` of itself in each camera (ray-cast as in
+    :func:`configuration_invariants`).
+
+    Parameters
+    ----------
+    signals : ivrkit.world.JointSignals
+    target : ivrkit.world.Orbit
+
+    Returns
+    -------
+    list of Invariant
+
+    >>> from ivrkit.world import World
+    >>> world = World.original()
+    >>> round(occlusion_invariants(world.sinusoidal_joints, world.target_position)[0].value, 2)
+    0.59
+    """
+    t = np.arange(0.0, OCCLUSION_SECONDS + 1e-9, 0.25)
+    worst = 1.0
+    for q, p in zip(signals(t), target(t)):
+        centres, radii = _arm_balls(q, p)
+        worst = min(worst, *(_visible_fraction(camera.position, len(radii) - 1, centres, radii)
+                             for camera in _CAMERAS))
+    return [Invariant("target: least visible in either camera, task 2.1's motion", worst,
+                      TARGET_VISIBLE, True)]
+
+
+def _arm_balls(q, target):
+    """The arm as balls (its spheres, and its links as chains of balls), then the target."""
     spheres = kinematics.joint_positions(q, check=False)
     balls = [(spheres[c], geometry.SPHERE_RADII[c]) for c in geometry.SPHERE_COLOURS]
     for (start, end), radius in zip((("yellow", "blue"), ("blue", "green"), ("green", "red")),
@@ -331,8 +370,11 @@ def _least_visible(q, target):
         balls += [(spheres[start] + s * (spheres[end] - spheres[start]), radius)
                   for s in np.linspace(0, 1, n)]
     balls.append((np.asarray(target, float), geometry.TARGET_RADIUS))
-    centres = np.array([c for c, _ in balls])
-    radii = np.array([r for _, r in balls])
+    return np.array([c for c, _ in balls]), np.array([r for _, r in balls])
+
+
+def _least_visible(q, target):
+    centres, radii = _arm_balls(q, target)
     fractions = []
     for i in range(4):
         best = max(_visible_fraction(camera.position, i, centres, radii) for camera in _CAMERAS)
@@ -374,20 +416,23 @@ def world_invariants(world):
     -------
     list of Invariant
         Those of :func:`signal_invariants` (both signals), :func:`path_invariants`,
-        :func:`avoidance_invariants`, :func:`configuration_invariants` and
-        :func:`light_invariants`. The report's world breaks four: its arm dips under the
-        base disc's plane, and its box never comes near the arm.
+        :func:`occlusion_invariants`, :func:`avoidance_invariants`, :func:`configuration_invariants` and
+        :func:`light_invariants`. The report's world breaks five: its arm dips under the
+        base disc's plane, covers 41 % of the target in one camera at a time, and its box
+        never comes near the arm.
 
     >>> from ivrkit.world import World
     >>> [i.name for i in world_invariants(World.original()) if not i.holds]  # doctest: +NORMALIZE_WHITESPACE
     ['sinusoidal_joints: lowest sphere above the floor',
      'joint1_moving: lowest sphere above the floor',
+     "target: least visible in either camera, task 2.1's motion",
      "box: links 2/3's closest approach, no avoidance (predicted)",
      'box: closest approach added by the null space (predicted)']
     """
     return (signal_invariants(world.sinusoidal_joints, "sinusoidal_joints")
             + signal_invariants(world.joint1_moving, "joint1_moving")
             + path_invariants(world.target_position, world.box_position)
+            + occlusion_invariants(world.sinusoidal_joints, world.target_position)
             + avoidance_invariants(world.target_position, world.box_position)
             + configuration_invariants(world.configurations, world.target_position)
             + light_invariants(world.ambient_light))

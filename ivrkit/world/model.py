@@ -202,7 +202,7 @@ class World:
         signals = draw.draw_signals(rng)
         joint1 = draw.draw_joint1(rng, signals)
         for _ in range(draw.MAX_DRAWS):
-            target = draw.draw_target(rng)
+            target = draw.draw_target(rng, signals)
             box = draw.draw_box(rng, target)
             if box is not None:
                 break
