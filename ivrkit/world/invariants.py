@@ -351,26 +351,53 @@ def occlusion_invariants(signals, target):
     0.59
     """
     t = np.arange(0.0, OCCLUSION_SECONDS + 1e-9, 0.25)
+    q, p = signals(t), target(t)
     worst = 1.0
-    for q, p in zip(signals(t), target(t)):
-        centres, radii = _arm_balls(q, p)
+    for k in np.flatnonzero(_maybe_covered(q, p)):  # ray-cast only where the outlines meet
+        centres, radii = _arm_balls(q[k], p[k])
         worst = min(worst, *(_visible_fraction(camera.position, len(radii) - 1, centres, radii)
                              for camera in _CAMERAS))
     return [Invariant("target: least visible in either camera, task 2.1's motion", worst,
                       TARGET_VISIBLE, True)]
 
 
+def _maybe_covered(q, targets):
+    """``(n,)`` bool: where some ball of the arm, nearer a camera, overlaps the target's disc."""
+    points = kinematics.joint_positions(q, check=False)
+    balls = [points[c] for c in geometry.SPHERE_COLOURS]
+    for start, end, _, fractions in _LINK_BALLS:
+        balls += [points[start] + s * (points[end] - points[start]) for s in fractions]
+    balls = np.stack(balls, axis=1)                                   # (n, balls, 3)
+    ball_radii = _BALL_RADII
+    covered = np.zeros(len(q), dtype=bool)
+    for camera in _CAMERAS:
+        target = camera.to_camera(targets)
+        arm = camera.to_camera(balls.reshape(-1, 3)).reshape(balls.shape)
+        apart = np.linalg.norm(arm[..., :2] / arm[..., 2:] - (target[:, :2] / target[:, 2:])[:, None],
+                               axis=2)
+        reach = 1.1 * (geometry.TARGET_RADIUS / target[:, 2:] + ball_radii / arm[..., 2])
+        nearer = arm[..., 2] < target[:, 2:] + geometry.TARGET_RADIUS
+        covered |= np.any((apart < reach) & nearer, axis=1)
+    return covered
+
+
+# The links as chains of balls, one a radius apart: (start sphere, end sphere, radius, fractions).
+_LINK_BALLS = tuple(
+    (start, end, radius, np.linspace(0, 1, int(np.ceil(length / radius)) + 1))
+    for (start, end), radius, length in zip((("yellow", "blue"), ("blue", "green"),
+                                             ("green", "red")),
+                                            geometry.LINK_RADII, geometry.LINK_LENGTHS))
+_BALL_RADII = np.concatenate([_RADII] + [np.full(len(f), r) for _, _, r, f in _LINK_BALLS])
+
+
 def _arm_balls(q, target):
     """The arm as balls (its spheres, and its links as chains of balls), then the target."""
     spheres = kinematics.joint_positions(q, check=False)
-    balls = [(spheres[c], geometry.SPHERE_RADII[c]) for c in geometry.SPHERE_COLOURS]
-    for (start, end), radius in zip((("yellow", "blue"), ("blue", "green"), ("green", "red")),
-                                    geometry.LINK_RADII):
-        n = int(np.ceil(np.linalg.norm(spheres[end] - spheres[start]) / radius)) + 1
-        balls += [(spheres[start] + s * (spheres[end] - spheres[start]), radius)
-                  for s in np.linspace(0, 1, n)]
-    balls.append((np.asarray(target, float), geometry.TARGET_RADIUS))
-    return np.array([c for c, _ in balls]), np.array([r for _, r in balls])
+    centres = [spheres[c] for c in geometry.SPHERE_COLOURS]
+    for start, end, _, fractions in _LINK_BALLS:
+        centres += [spheres[start] + s * (spheres[end] - spheres[start]) for s in fractions]
+    centres.append(np.asarray(target, float))
+    return np.array(centres), np.append(_BALL_RADII, geometry.TARGET_RADIUS)
 
 
 def _least_visible(q, target):
