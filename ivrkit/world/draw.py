@@ -59,6 +59,8 @@ BOX_RADII = (0.3, 1.2)
 LIGHT_MEANS = (0.3, 0.5)
 LIGHT_AMPLITUDES = (0.2, 0.35)
 LIGHT_PERIODS = invariants.LIGHT_PERIODS
+#: Targets drawn for one set of joint signals before the signals are drawn again.
+TARGET_DRAWS = 40
 #: Decimals every drawn number is rounded to (1 µm, 1 µrad, 1 µs): last-bit differences between
 #: machines' floating point (the box's place comes out of a simulated arm) never reach the key.
 DIGITS = 6
@@ -116,10 +118,11 @@ def draw_target(rng, signals=None):
 
     Returns
     -------
-    Orbit
+    Orbit or None
         Redrawn until the target's own path invariants hold (in the images, off the floor and
         the base, out of reach for 5–50 % of its period) and, given ``signals``, it stays in
-        view.
+        view; None if :data:`TARGET_DRAWS` draws fail (the arm's motion covers every place
+        tried: the caller draws new signals).
 
     >>> bool(draw_target(np.random.default_rng(2)).period >= 20.0)
     True
@@ -130,7 +133,7 @@ def draw_target(rng, signals=None):
         if signals is not None and all(i.holds for i in found):
             found += invariants.occlusion_invariants(signals, orbit)
         return found
-    return _until(rng, _target, check)
+    return _until(rng, _target, check, tries=TARGET_DRAWS)
 
 
 def _target(rng):
@@ -292,9 +295,12 @@ def _orbit(centre, cosine, sine, period, phase):
     return Orbit(_round(centre), _round(cosine), _round(sine), *_round((period, phase)))
 
 
-def _until(rng, draw, check):
-    for _ in range(MAX_DRAWS):
+def _until(rng, draw, check, tries=None):
+    """The first draw that passes ``check``; None after ``tries`` (if given) failures."""
+    for _ in range(tries or MAX_DRAWS):
         value = draw(rng)
         if all(i.holds for i in check(value)):
             return value
+    if tries is not None:
+        return None
     raise RuntimeError(f"no draw of {draw.__name__} passed its invariants in {MAX_DRAWS} tries")

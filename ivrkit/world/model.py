@@ -151,14 +151,15 @@ class World:
 
         The seed is the first 16 bytes of the SHA-256 of :data:`SEED_TEXT` (never Python's
         ``hash``, which changes between runs). One ``numpy.random.Generator`` draws, in order,
-        task 2.1's joint signals, option 4.1's joint 1, the target's path, the box's path, the
+        task 2.1's joint signals, the target's path, the box's path, option 4.1's joint 1, the
         light and the ten configurations, each from the ranges of :mod:`ivrkit.world.draw`
         (chosen to keep the assignment's character: joints swinging 60–100 % of their limits
         in 12–40 s from q = 0, a target circling about 4 m above the shoulder and leaving the
         workspace for part of its 20–40 s period, a box that links 2/3 pass close to, a light
         sweeping within 0.05–0.8 every 6–20 s, a table like the report's). A part that breaks
         one of :func:`ivrkit.world.invariants.world_invariants` is drawn again from the same
-        generator (a box that no draw fits, with a new target), so every world returned
+        generator (a box that no draw fits, with a new target; a target the arm's motion always
+        covers, with new signals), so every world returned
         passes :meth:`check`.
 
         Parameters
@@ -199,15 +200,16 @@ class World:
         text = SEED_TEXT.format(course=course, student_id=student_id)
         seed = int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:16], "big")
         rng = np.random.default_rng(seed)
-        signals = draw.draw_signals(rng)
-        joint1 = draw.draw_joint1(rng, signals)
         for _ in range(draw.MAX_DRAWS):
+            signals = draw.draw_signals(rng)
             target = draw.draw_target(rng, signals)
-            box = draw.draw_box(rng, target)
+            box = None if target is None else draw.draw_box(rng, target)
             if box is not None:
                 break
         else:
-            raise RuntimeError(f"no box path passed its invariants for {draw.MAX_DRAWS} targets")
+            raise RuntimeError(f"no target and box passed their invariants in "
+                               f"{draw.MAX_DRAWS} draws")
+        joint1 = draw.draw_joint1(rng, signals)
         light = draw.draw_light(rng)
         configurations = draw.draw_configurations(rng, target)
         return cls(sinusoidal_joints=signals, joint1_moving=joint1, target_position=target,
