@@ -4,8 +4,8 @@ Every draw takes numbers from one ``numpy.random.Generator`` (seeded by
 :meth:`ivrkit.World.for_student` from a SHA-256 of the course and the student's id), part by
 part, and a part that breaks an invariant of :mod:`ivrkit.world.invariants` is drawn again from
 the same generator, so the same seed always ends at the same world (a part that fails
-:data:`MAX_DRAWS` times raises a RuntimeError: a bug in the ranges, never met in practice). The ranges keep the
-assignment's character (the report's world is inside or at the edge of each):
+:data:`MAX_DRAWS` times raises a RuntimeError: a bug in the ranges, never met in practice). The
+ranges keep the assignment's character (the report's world is inside or at the edge of each):
 
 - :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2–4 swing 60–100 % of their ±π/2 limits
   with periods of 12–40 s, starting at q = 0 (phases 0, the known start of option 4.1); option
@@ -19,8 +19,9 @@ assignment's character (the report's world is inside or at the edge of each):
   axis) can give way;
 - :data:`LIGHT_MEANS`, :data:`LIGHT_PERIODS`: the ambient light sweeps ±0.2–0.35 about
   0.3–0.5 every 6–20 s (the original: 0.1–0.7 every 10 s);
-- the ten configurations: six with joint 1 in ±1.2 rad and joints 2–4 at 0.3–1.2 rad of either
-  sign, four with joint 1 at π/2, π, −π/2 and −π and joint 2 near its limit, as in the report.
+- the ten configurations: six with joint 1 in ±1.2 rad and joints 2–4 at 0.3–1.2 rad of
+  either sign, four with joint 1 at π/2, π, −π/2 and −π and joint 2 near its limit, as in the
+  report.
 
 >>> rng = np.random.default_rng(0)
 >>> signals = draw_signals(rng)
@@ -96,7 +97,8 @@ def _signals(rng):
 def draw_joint1(rng, signals):
     """Option 4.1's signals: ``signals`` with joint 1 swinging most of ±π.
 
-    >>> draw_joint1(np.random.default_rng(1), draw_signals(np.random.default_rng(1))).amplitudes[0] != 0
+    >>> signals = draw_signals(np.random.default_rng(1))
+    >>> draw_joint1(np.random.default_rng(1), signals).amplitudes[0] != 0
     True
     """
     def draw(rng):
@@ -212,7 +214,7 @@ def _box(rng, target, plain):
 
 
 def _link_point(q, tick, along, dt):
-    """Position (3,) and velocity (3,) of the point ``along`` links 2–3, and that link's radius."""
+    """Position (3,) and velocity (3,) of the point ``along`` links 2–3, and its link's radius."""
     def at(k):
         spheres = kinematics.joint_positions(q[k], check=False)
         if along <= 1:

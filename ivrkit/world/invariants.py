@@ -37,7 +37,7 @@ from ivrkit import geometry, kinematics
 from ivrkit.camera import default_cameras
 from ivrkit.clearance import BOX_HALF_SIZE
 from ivrkit.workspace import workspace_distance
-from ivrkit.world import predict
+from ivrkit.world import predict, visibility
 
 #: The floor: the plane of the white base disc, under the yellow sphere (z = -0.7), m.
 FLOOR = -geometry.SPHERE_RADII["yellow"]
@@ -321,7 +321,7 @@ def configuration_invariants(configurations, target):
     """
     q = np.asarray(configurations, dtype=float).reshape(-1, 4)
     lowest = float(np.min(_sphere_heights(q)))
-    visible = min(_least_visible(row, target(0.0)) for row in q)
+    visible = min(visibility._least_visible(row, target(0.0)) for row in q)
     return [Invariant("configurations: lowest sphere above the floor", lowest, FLOOR_MARGIN,
                       True, "m"),
             Invariant("configurations: least visible sphere, best camera", visible, VISIBLE,
@@ -353,83 +353,13 @@ def occlusion_invariants(signals, target):
     t = np.arange(0.0, OCCLUSION_SECONDS + 1e-9, 0.25)
     q, p = signals(t), target(t)
     worst = 1.0
-    for k in np.flatnonzero(_maybe_covered(q, p)):  # ray-cast only where the outlines meet
-        centres, radii = _arm_balls(q[k], p[k])
-        worst = min(worst, *(_visible_fraction(camera.position, len(radii) - 1, centres, radii)
+    for k in np.flatnonzero(visibility._maybe_covered(q, p)):  # ray-cast where outlines meet
+        centres, radii = visibility._arm_balls(q[k], p[k])
+        worst = min(worst, *(visibility._visible_fraction(camera.position, len(radii) - 1,
+                                                          centres, radii)
                              for camera in _CAMERAS))
     return [Invariant("target: least visible in either camera, task 2.1's motion", worst,
                       TARGET_VISIBLE, True)]
-
-
-def _maybe_covered(q, targets):
-    """``(n,)`` bool: where some ball of the arm, nearer a camera, overlaps the target's disc."""
-    points = kinematics.joint_positions(q, check=False)
-    balls = [points[c] for c in geometry.SPHERE_COLOURS]
-    for start, end, _, fractions in _LINK_BALLS:
-        balls += [points[start] + s * (points[end] - points[start]) for s in fractions]
-    balls = np.stack(balls, axis=1)                                   # (n, balls, 3)
-    ball_radii = _BALL_RADII
-    covered = np.zeros(len(q), dtype=bool)
-    for camera in _CAMERAS:
-        target = camera.to_camera(targets)
-        arm = camera.to_camera(balls.reshape(-1, 3)).reshape(balls.shape)
-        apart = np.linalg.norm(arm[..., :2] / arm[..., 2:] - (target[:, :2] / target[:, 2:])[:, None],
-                               axis=2)
-        reach = 1.1 * (geometry.TARGET_RADIUS / target[:, 2:] + ball_radii / arm[..., 2])
-        nearer = arm[..., 2] < target[:, 2:] + geometry.TARGET_RADIUS
-        covered |= np.any((apart < reach) & nearer, axis=1)
-    return covered
-
-
-# The links as chains of balls, one a radius apart: (start sphere, end sphere, radius, fractions).
-_LINK_BALLS = tuple(
-    (start, end, radius, np.linspace(0, 1, int(np.ceil(length / radius)) + 1))
-    for (start, end), radius, length in zip((("yellow", "blue"), ("blue", "green"),
-                                             ("green", "red")),
-                                            geometry.LINK_RADII, geometry.LINK_LENGTHS))
-_BALL_RADII = np.concatenate([_RADII] + [np.full(len(f), r) for _, _, r, f in _LINK_BALLS])
-
-
-def _arm_balls(q, target):
-    """The arm as balls (its spheres, and its links as chains of balls), then the target."""
-    spheres = kinematics.joint_positions(q, check=False)
-    centres = [spheres[c] for c in geometry.SPHERE_COLOURS]
-    for start, end, _, fractions in _LINK_BALLS:
-        centres += [spheres[start] + s * (spheres[end] - spheres[start]) for s in fractions]
-    centres.append(np.asarray(target, float))
-    return np.array(centres), np.append(_BALL_RADII, geometry.TARGET_RADIUS)
-
-
-def _least_visible(q, target):
-    centres, radii = _arm_balls(q, target)
-    fractions = []
-    for i in range(4):
-        best = max(_visible_fraction(camera.position, i, centres, radii) for camera in _CAMERAS)
-        fractions.append(best)
-    return min(fractions)
-
-
-def _visible_fraction(eye, index, centres, radii):
-    eye = np.asarray(eye, dtype=float)
-    centre, radius = centres[index], radii[index]
-    forward = (centre - eye) / np.linalg.norm(centre - eye)
-    side = np.cross(forward, [0.0, 0.0, 1.0])
-    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0, 0])
-    up = np.cross(side, forward)
-    angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
-    offsets = [np.zeros(3)] + [rho * radius * (np.cos(a) * side + np.sin(a) * up)
-                               for rho in (0.3, 0.6, 0.9) for a in angles]
-    rays = np.array([centre + o - eye for o in offsets])
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    relative = centres - eye
-    along = rays @ relative.T                                         # (rays, balls)
-    inside = along ** 2 - np.sum(relative ** 2, axis=1) + radii ** 2
-    with np.errstate(invalid="ignore"):
-        hit = np.where(inside >= 0, along - np.sqrt(inside), np.inf)
-    own = hit[:, index]
-    others = np.delete(hit, index, axis=1)
-    others = np.where(others > 0, others, np.inf)
-    return float(np.mean(np.all(others >= own[:, None] - 1e-6, axis=1) & np.isfinite(own)))
 
 
 def world_invariants(world):
@@ -443,8 +373,8 @@ def world_invariants(world):
     -------
     list of Invariant
         Those of :func:`signal_invariants` (both signals), :func:`path_invariants`,
-        :func:`occlusion_invariants`, :func:`avoidance_invariants`, :func:`configuration_invariants` and
-        :func:`light_invariants`. The report's world breaks five: its arm dips under the
+        :func:`occlusion_invariants`, :func:`avoidance_invariants`,
+        :func:`configuration_invariants` and :func:`light_invariants`. The report's world breaks five: its arm dips under the
         base disc's plane, covers 41 % of the target in one camera at a time, and its box
         never comes near the arm.
 

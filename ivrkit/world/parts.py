@@ -9,7 +9,6 @@ positions metres in the world frame.
 array([3. , 0. , 6.5])
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +33,8 @@ class JointSignals:
         Positive.
     phases : (4,) float, radians
 
-    >>> signals = JointSignals((0, math.pi / 2, math.pi / 2, math.pi / 2), (30, 30, 36, 40))
+    >>> half_pi = np.pi / 2
+    >>> signals = JointSignals((0, half_pi, half_pi, half_pi), (30, 30, 36, 40))
     >>> signals(7.5).round(4)
     array([0.    , 1.5708, 1.5173, 1.4512])
     """

@@ -1,4 +1,4 @@
-"""The kit's control loop on a perfect arm with perfect estimates: a cheap predictor of a world's runs.
+"""The kit's control loop on a perfect arm with perfect estimates: a cheap predictor of runs.
 
 :func:`kinematic_follow` runs the control law of :func:`ivrkit.control.follow_target` (the
 damped pseudo-inverse, the target's velocity from its last five positions, the null-space
@@ -103,7 +103,8 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, c
     """
     seconds = check_number("seconds", seconds, low=0, low_open=True)
     rate = check_number("rate", rate, low=0, low_open=True)
-    ticks, substeps, dt = max(1, round(seconds * rate)), max(1, round(command_rate / rate)), 1 / rate
+    ticks, dt = max(1, round(seconds * rate)), 1 / rate
+    substeps = max(1, round(command_rate / rate))
     q = np.zeros(4)
     times, seen, rows = [], [], []
     for k in range(ticks):

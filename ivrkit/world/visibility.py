@@ -1,0 +1,91 @@
+"""Which parts of the arm and the target each camera sees: ray-casting against balls.
+
+The arm is modelled as balls: its four spheres, and each link as a chain of balls of the
+link's radius, one radius apart (:data:`LINK_BALLS`). A ball's visibility from a camera is the
+fraction of 37 rays through its disc (its centre and three rings of twelve) that reach it
+before any other ball. :mod:`ivrkit.world.invariants` uses it for notebook 05's
+configurations and for the target on task 2.1's motion; vision itself never does.
+
+Positions in metres, world frame.
+
+>>> [len(fractions) for *_, fractions in LINK_BALLS]   # balls along links 1, 2 and 3
+[9, 19, 31]
+"""
+
+import numpy as np
+
+from ivrkit import geometry, kinematics
+from ivrkit.camera import default_cameras
+
+_CAMERAS = default_cameras(800)
+_RADII = np.array([geometry.SPHERE_RADII[c] for c in geometry.SPHERE_COLOURS])
+
+#: The links as chains of balls, one a radius apart: (start sphere, end sphere, radius, fractions).
+LINK_BALLS = tuple(
+    (start, end, radius, np.linspace(0, 1, int(np.ceil(length / radius)) + 1))
+    for (start, end), radius, length in zip((("yellow", "blue"), ("blue", "green"),
+                                             ("green", "red")),
+                                            geometry.LINK_RADII, geometry.LINK_LENGTHS))
+_BALL_RADII = np.concatenate([_RADII] + [np.full(len(f), r) for _, _, r, f in LINK_BALLS])
+
+
+def _maybe_covered(q, targets):
+    """``(n,)`` bool: where some ball of the arm, nearer a camera, overlaps the target's disc."""
+    points = kinematics.joint_positions(q, check=False)
+    balls = [points[c] for c in geometry.SPHERE_COLOURS]
+    for start, end, _, fractions in LINK_BALLS:
+        balls += [points[start] + s * (points[end] - points[start]) for s in fractions]
+    balls = np.stack(balls, axis=1)                                   # (n, balls, 3)
+    ball_radii = _BALL_RADII
+    covered = np.zeros(len(q), dtype=bool)
+    for camera in _CAMERAS:
+        target = camera.to_camera(targets)
+        arm = camera.to_camera(balls.reshape(-1, 3)).reshape(balls.shape)
+        seen_at = (target[:, :2] / target[:, 2:])[:, None]
+        apart = np.linalg.norm(arm[..., :2] / arm[..., 2:] - seen_at, axis=2)
+        reach = 1.1 * (geometry.TARGET_RADIUS / target[:, 2:] + ball_radii / arm[..., 2])
+        nearer = arm[..., 2] < target[:, 2:] + geometry.TARGET_RADIUS
+        covered |= np.any((apart < reach) & nearer, axis=1)
+    return covered
+
+
+def _arm_balls(q, target):
+    """The arm as balls (its spheres, and its links as chains of balls), then the target."""
+    spheres = kinematics.joint_positions(q, check=False)
+    centres = [spheres[c] for c in geometry.SPHERE_COLOURS]
+    for start, end, _, fractions in LINK_BALLS:
+        centres += [spheres[start] + s * (spheres[end] - spheres[start]) for s in fractions]
+    centres.append(np.asarray(target, float))
+    return np.array(centres), np.append(_BALL_RADII, geometry.TARGET_RADIUS)
+
+
+def _least_visible(q, target):
+    centres, radii = _arm_balls(q, target)
+    fractions = []
+    for i in range(4):
+        best = max(_visible_fraction(camera.position, i, centres, radii) for camera in _CAMERAS)
+        fractions.append(best)
+    return min(fractions)
+
+
+def _visible_fraction(eye, index, centres, radii):
+    eye = np.asarray(eye, dtype=float)
+    centre, radius = centres[index], radii[index]
+    forward = (centre - eye) / np.linalg.norm(centre - eye)
+    side = np.cross(forward, [0.0, 0.0, 1.0])
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0, 0])
+    up = np.cross(side, forward)
+    angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    offsets = [np.zeros(3)] + [rho * radius * (np.cos(a) * side + np.sin(a) * up)
+                               for rho in (0.3, 0.6, 0.9) for a in angles]
+    rays = np.array([centre + o - eye for o in offsets])
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    relative = centres - eye
+    along = rays @ relative.T                                         # (rays, balls)
+    inside = along ** 2 - np.sum(relative ** 2, axis=1) + radii ** 2
+    with np.errstate(invalid="ignore"):
+        hit = np.where(inside >= 0, along - np.sqrt(inside), np.inf)
+    own = hit[:, index]
+    others = np.delete(hit, index, axis=1)
+    others = np.where(others > 0, others, np.inf)
+    return float(np.mean(np.all(others >= own[:, None] - 1e-6, axis=1) & np.isfinite(own)))
