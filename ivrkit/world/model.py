@@ -24,6 +24,7 @@ array([3. , 0. , 6.5])
 'original'
 """
 
+import functools
 import hashlib
 import json
 import math
@@ -32,7 +33,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ivrkit.checks import check_array, check_choice, check_q
-from ivrkit.world import draw, invariants
 from ivrkit.world.parts import JointSignals, LightSweep, Orbit
 
 #: What :meth:`World.for_student` hashes: the kit's name for this generator, the course and the
@@ -151,14 +151,15 @@ class World:
 
         The seed is the first 16 bytes of the SHA-256 of :data:`SEED_TEXT` (never Python's
         ``hash``, which changes between runs). One ``numpy.random.Generator`` draws, in order,
-        task 2.1's joint signals, option 4.1's joint 1, the target's path, the box's path, the
+        task 2.1's joint signals, the target's path, the box's path, option 4.1's joint 1, the
         light and the ten configurations, each from the ranges of :mod:`ivrkit.world.draw`
         (chosen to keep the assignment's character: joints swinging 60–100 % of their limits
         in 12–40 s from q = 0, a target circling about 4 m above the shoulder and leaving the
         workspace for part of its 20–40 s period, a box that links 2/3 pass close to, a light
         sweeping within 0.05–0.8 every 6–20 s, a table like the report's). A part that breaks
         one of :func:`ivrkit.world.invariants.world_invariants` is drawn again from the same
-        generator (a box that no draw fits, with a new target), so every world returned
+        generator (a box that no draw fits, with a new target; a target the arm's motion always
+        covers, with new signals), so every world returned
         passes :meth:`check`.
 
         Parameters
@@ -193,19 +194,22 @@ class World:
         ...
         ValueError: student_id must be a non-empty string without spaces at its ends, got ' s1'
         """
+        from ivrkit.world import draw  # on first use: it loads SymPy, import ivrkit does not
+
         student_id, course = _label("student_id", student_id), _label("course", course)
         text = SEED_TEXT.format(course=course, student_id=student_id)
         seed = int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:16], "big")
         rng = np.random.default_rng(seed)
-        signals = draw.draw_signals(rng)
-        joint1 = draw.draw_joint1(rng, signals)
         for _ in range(draw.MAX_DRAWS):
-            target = draw.draw_target(rng)
-            box = draw.draw_box(rng, target)
+            signals = draw.draw_signals(rng)
+            target = draw.draw_target(rng, signals)
+            box = None if target is None else draw.draw_box(rng, target)
             if box is not None:
                 break
         else:
-            raise RuntimeError(f"no box path passed its invariants for {draw.MAX_DRAWS} targets")
+            raise RuntimeError(f"no target and box passed their invariants in "
+                               f"{draw.MAX_DRAWS} draws")
+        joint1 = draw.draw_joint1(rng, signals)
         light = draw.draw_light(rng)
         configurations = draw.draw_configurations(rng, target)
         return cls(sinusoidal_joints=signals, joint1_moving=joint1, target_position=target,
@@ -223,6 +227,8 @@ class World:
         >>> [i.name for i in World.original().check() if not i.holds][0]
         'sinusoidal_joints: lowest sphere above the floor'
         """
+        from ivrkit.world import invariants  # on first use, as in for_student
+
         return invariants.world_invariants(self)
 
     @property
@@ -257,7 +263,10 @@ def _label(name, value):
     return value
 
 
+@functools.lru_cache(maxsize=None)
 def _near_box(target):
+    from ivrkit.world import draw  # on first use, as in for_student
+
     box = draw.draw_box(np.random.default_rng(NEAR_BOX_SEED), target)
     if box is None:
         raise RuntimeError(f"no box path near the arm for the report's target (seed "
