@@ -191,7 +191,7 @@ def check_q(q, *, name="q", limits=True):
 
 def _within_limits(name, q):
     """``q`` (4,) clipped onto the joint limits; a ValueError naming the joint if it is outside."""
-    limits = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+    limits = geometry.JOINT_LIMITS                 # (4, 2) float, read-only
     for i, (angle, (low, high)) in enumerate(zip(q, limits)):
         # A hair of tolerance so that limits computed in float (pi/2) are accepted.
         if not low - 1e-9 <= angle <= high + 1e-9:

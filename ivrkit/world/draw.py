@@ -288,7 +288,7 @@ def _round(values):
 def _angles(q):
     """Joint angles rounded like :func:`_round`, but onto the limits where rounding passes them
     (the report's exact ±π and ±π/2 stay exact)."""
-    limits = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+    limits = geometry.JOINT_LIMITS
     return tuple(float(np.clip(r, low, high)) if not float(a) in (low, high) else float(a)
                  for r, a, (low, high) in zip(_round(q), q, limits))
 
