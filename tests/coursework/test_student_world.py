@@ -1,8 +1,9 @@
 """The notebooks in the student's world: the id cell, ``student_world`` and the earlier stages.
 
-Notebooks 01-07 open with ``STUDENT_ID = None`` as their first code cell, build ``world`` from it,
+Notebooks 01-09 open with ``STUDENT_ID = None`` as their first code cell, build ``world`` from it,
 and take every simulator, signal and table from that world; ``student_stage`` runs an earlier
-notebook's cells in the later one's world.
+notebook's cells in the later one's world. Hidden tests may draw motions of their own
+(``random_sinusoids``, ``sinusoids``), never the world's signals from ``ivrkit.trajectories``.
 """
 
 import re
@@ -15,7 +16,9 @@ from ivrkit import World, coursework
 from ivrkit.coursework import student_stage, student_world
 
 ROOT = Path(__file__).resolve().parents[2]
-IN_WORLDS = [path for path in sorted((ROOT / "solutions").glob("0[1-7]_*.ipynb"))]
+IN_WORLDS = [path for path in sorted((ROOT / "solutions").glob("0[1-9]_*.ipynb"))]
+#: What a test may take from ivrkit.trajectories: motions of its own, seeded or drawn.
+TESTS_OWN_MOTIONS = {"random_sinusoids", "sinusoids"}
 
 
 def test_none_is_the_original_world_and_ids_are_checked():
@@ -51,6 +54,9 @@ def test_notebook_runs_in_the_world_of_its_id_cell(path):
     text = "\n".join(code)
     assert not re.search(r"ivrkit\.Sim\((?!world=world)", text), "a Sim outside the world"
     assert "trajectories." not in text, "signals or paths not from the world"
+    for names in re.findall(r"from ivrkit\.trajectories import ([^\n#]+)", text):
+        imported = {name.split(" as ")[0].strip() for name in names.split(",")}
+        assert imported <= TESTS_OWN_MOTIONS, f"signals not from the world: {sorted(imported)}"
     assert not re.search(r"student_stage\((?![^)]*world=world)", text)
     released = nbformat.read(ROOT / "notebooks" / path.name, as_version=4)
     first = next(cell for cell in released.cells if cell.cell_type == "code")
