@@ -41,7 +41,7 @@ import numpy as np
 
 from ivrkit import geometry
 from ivrkit.checks import check_array, check_number
-from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION, image_scale
+from ivrkit.vision.colours import MIN_SATURATION, dark_value, image_scale
 from ivrkit.vision.reconstruction import _check_cameras, _check_images, _intersect_rays
 from ivrkit.vision.silhouette import _find
 
@@ -166,6 +166,7 @@ class _Candidates:
         self.rays = [camera.ray(discs[:, :2]) if len(discs) else (np.zeros((0, 3)),) * 2
                      for camera, discs in zip(cameras, self.discs)]
         self.used = [set(), set()]
+        self._dark_values = [None, None]
         n1, n2 = len(self.discs[0]), len(self.discs[1])
         max_gap = MAX_GAP / min(image_scale(self.images[0].shape), 1.0)
         self.pairs = []
@@ -208,7 +209,9 @@ class _Candidates:
         if uu.min() < 0 or vv.min() < 0 or uu.max() >= image.shape[1] or vv.max() >= image.shape[0]:
             return 0.0
         hsv = cv2.cvtColor(image[vv, uu][None], cv2.COLOR_RGB2HSV)[0]
-        covered = (hsv[:, 2] < DARK_VALUE) | (hsv[:, 1] >= MIN_SATURATION)
+        if self._dark_values[k] is None:     # the arm's threshold in this image's light
+            self._dark_values[k] = dark_value(cv2.cvtColor(image, cv2.COLOR_RGB2HSV))
+        covered = (hsv[:, 2] < self._dark_values[k]) | (hsv[:, 1] >= MIN_SATURATION)
         return float(covered.mean())
 
 

@@ -66,12 +66,60 @@ MIN_SATURATION = 100
 MIN_VALUE = 15
 
 #: Unsaturated pixels darker than this (0–255) are the near-black links, not the background.
-#: The links are at most 24 bright at the brightest ambient light (0.7); the white base disc is
-#: at least 25 at the darkest (0.1).
+#: The links are at most 24 bright at the original world's brightest ambient light (0.7); the
+#: white base disc is at least 25 at its darkest (0.1). Brighter light raises it
+#: (:func:`dark_value`).
 DARK_VALUE = 25
+
+#: In a light brighter than the original's, the black arm's lit side passes DARK_VALUE (26 at
+#: 0.8, the brightest a student's world sweeps to): :func:`dark_value` then puts the threshold
+#: this far above the median value of the arm's pixels, which rises with the light (about
+#: 5 + 19 a at ambient a, with the arm's brightest about 6 above it; the base disc is about
+#: 250 a, so far above).
+DARK_MARGIN = 9
+
+# The unsaturated pixels darker than this give the arm's median value.
+_DARK_SAMPLE = 40
 
 #: The image height (pixels) that the vision's pixel sizes are written for: the assignment's.
 REFERENCE_SIZE = 800
+
+
+def dark_value(hsv):
+    """Return the value (0–255) below which an unsaturated pixel is the black arm, in this light.
+
+    :data:`DARK_VALUE`, or, where the light is brighter than the original world's,
+    :data:`DARK_MARGIN` above the median value of the unsaturated pixels darker than 40 (the
+    arm's, which rise with the light).
+
+    Parameters
+    ----------
+    hsv : (H, W, 3) uint8
+        An image in OpenCV's HSV (``cv2.cvtColor(image, cv2.COLOR_RGB2HSV)``), or a part of it
+        that holds the arm.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    TypeError, ValueError
+        If ``hsv`` is not an ``(H, W, 3) uint8`` array.
+
+    >>> hsv = np.zeros((2, 2, 3), np.uint8)
+    >>> hsv[..., 2] = 14                    # the arm at ambient light 0.5
+    >>> dark_value(hsv)
+    25
+    >>> hsv[..., 2] = 20                    # at 0.8, its lit side up to 26
+    >>> dark_value(hsv)
+    29
+    """
+    check_image("hsv", hsv)
+    value = hsv[..., 2][(hsv[..., 1] < MIN_SATURATION) & (hsv[..., 2] < _DARK_SAMPLE)]
+    if value.size == 0:
+        return DARK_VALUE
+    return max(DARK_VALUE, int(np.median(value)) + DARK_MARGIN)
 
 
 def image_scale(shape):

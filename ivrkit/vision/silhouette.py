@@ -5,8 +5,9 @@ links, so colour cannot tell them apart, and a link in front of a sphere no long
 sphere and links are one dark silhouette. What is left is shape and size.
 
 The dark, unsaturated pixels are the arm (:func:`dark_mask`, as in :mod:`ivrkit.vision.colours`:
-the varying light keeps them below ``DARK_VALUE`` and the white base disc above it). A sphere
-of radius R at depth z is a disc of radius :math:`f R / z` pixels, a link a band of half-width
+the varying light keeps them below ``DARK_VALUE``, or below :func:`dark_value` in a light
+brighter than the original's, and the white base disc above it). A sphere of radius R at depth
+z is a disc of radius :math:`f R / z` pixels, a link a band of half-width
 :math:`f r / z`; the spheres (0.7, 0.6, 0.4, 0.3 m) are about twice as wide as the links they
 join (0.35, 0.2, 0.1 m). The distance transform of the silhouette (``cv2.distanceTransform``)
 is, at each pixel, the radius of the largest disc around it that fits inside:
@@ -46,7 +47,7 @@ import cv2
 import numpy as np
 
 from ivrkit.checks import check_image
-from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION, coarse_step, image_scale
+from ivrkit.vision.colours import DARK_VALUE, MIN_SATURATION, coarse_step, dark_value, image_scale
 from ivrkit.vision.detection import fit_circle
 
 #: A disc needs at least this much of the circle 1.5 px outside it to be background (0–1).
@@ -111,7 +112,7 @@ def dark_mask(image):
 
 
 def _dark(hsv):
-    return cv2.inRange(hsv, (0, 0, 0), (180, MIN_SATURATION - 1, DARK_VALUE - 1))
+    return cv2.inRange(hsv, (0, 0, 0), (180, MIN_SATURATION - 1, dark_value(hsv) - 1))
 
 
 def find_black_spheres(image):

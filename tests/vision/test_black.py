@@ -14,6 +14,7 @@ import ivrkit
 from ivrkit import geometry, trajectories, vision
 from ivrkit.camera import default_cameras
 from ivrkit.vision import silhouette
+from ivrkit.world.invariants import LIGHT_RANGE
 
 from conftest import random_joints
 
@@ -95,6 +96,32 @@ def _black_configurations(lighting, seed, n=20):
 def configurations(request):
     return _black_configurations(request.param, seed={"fixed": 5, "varying": 6}[request.param])
 
+
+
+@pytest.mark.parametrize("ambient", [0.1, 0.5, LIGHT_RANGE[1]])
+def test_the_arm_is_dark_in_every_worlds_light(ambient):
+    # A student's world sweeps the light up to 0.8, brighter than the original's 0.7, where the
+    # arm's lit side passes DARK_VALUE: the mask still holds all of the arm and nothing else.
+    q = [0.0, 0.5, -0.4, 0.9]
+    with ivrkit.Sim(image_size=800, robot="black", ambient=ambient) as sim:
+        sim.set_joints(q)
+        images, masks, truth = sim.render(), sim.segmentation(), sim.truth()
+        cameras = sim.cameras
+    for image, parts, camera in zip(images, masks, cameras):
+        arm = np.zeros(image.shape[:2], np.uint8)
+        for name in (*geometry.SPHERE_COLOURS, "link1", "link2", "link3"):
+            arm[parts[name]] = 1
+        inside = cv2.erode(arm, np.ones((3, 3), np.uint8)).astype(bool)
+        outside = ~cv2.dilate(arm, np.ones((3, 3), np.uint8)).astype(bool)
+        dark = vision.dark_mask(image) > 0
+        assert dark[inside].all(), (
+            f"ambient {ambient}: {int((~dark[inside]).sum())} of the arm's pixels are not in the mask")
+        assert not dark[outside].any(), (
+            f"ambient {ambient}: {int(dark[outside].sum())} pixels off the arm are in the mask")
+        discs = vision.find_black_spheres(image)
+        for colour, centre in truth.spheres.items():
+            error = np.min(np.linalg.norm(discs[:, :2] - camera.project(centre), axis=1))
+            assert error < 1.0, f"ambient {ambient}: {colour} centre {error:.2f} px off, expected < 1"
 
 def test_sphere_accuracy_over_random_configurations(configurations):
     rows, cameras = configurations
