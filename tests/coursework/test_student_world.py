@@ -52,7 +52,12 @@ def test_notebook_runs_in_the_world_of_its_id_cell(path):
     assert any(source.startswith("world = student_world(STUDENT_ID, course=")
                for source in code[:4])
     text = "\n".join(code)
-    assert not re.search(r"ivrkit\.Sim\((?!world=world)", text), "a Sim outside the world"
+    # The one other world a notebook may show is 07's box in the arm's way, and only where the
+    # student has no world of their own: `near = world if world.student_id is not None else ...`.
+    for other in set(re.findall(r"ivrkit\.Sim\(world=(\w+)", text)) - {"world"}:
+        assert re.search(rf"{other} = world if world\.student_id is not None else", text), \
+            f"a Sim outside the world: world={other}"
+    assert not re.search(r"ivrkit\.Sim\((?!world=)", text), "a Sim outside the world"
     assert "trajectories." not in text, "signals or paths not from the world"
     for names in re.findall(r"from ivrkit\.trajectories import ([^\n#]+)", text):
         imported = {name.split(" as ")[0].strip() for name in names.split(",")}
