@@ -60,8 +60,7 @@ SECTIONS = ("vision", "vision_varying", "vision_sizes", "fk", "control", "render
 OPTION_SECTIONS = ("joint1_moving", "black_joints")
 
 #: The sections ``--quick`` leaves out unless they are asked for by name.
-SECTIONS = ("vision", "vision_varying", "vision_sizes", "fk", "control", "render", "tick",
-            "notebooks", "joint1_moving", "black_joints", "worlds")
+QUICK_SKIPS = ("vision_varying", "vision_sizes", "notebooks", "worlds") + OPTION_SECTIONS
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
