@@ -76,7 +76,7 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     answers. Those modules (named by the exercises' ``kit_answers``) are the kit's reference
     stages, shipped by design so that later notebooks run without an earlier one finished:
     calling them scores 0 and copying them is flagged by the similarity report. Short lines are
-    idioms (``t = np.asarray(t, dtype=float)``) and may coincide."""
+    idioms (``t = np.asarray(t, dtype=float)``, ``for _ in range(5):``) and may coincide."""
     secrets = secret_lines()
     hidden = secret_lines((coursework.HIDDEN,))
     allowed = answer_modules()
@@ -94,8 +94,11 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
                     for line in text.splitlines()}
 
     def forbidden(name, line):
-        if "!" not in name or line in hidden:
+        if "!" not in name:
             return True
+        if line in hidden:
+            # In the wheel, a hidden test's idioms (`for _ in range(5):`) may be the kit's too.
+            return len(line.replace(" ", "")) >= 20
         # A long solution line elsewhere in the kit that no answer module has: the kit's code
         # and the model answer share a method that isn't the exercise's own reference.
         return (len(line.replace(" ", "")) >= 32 and name.split("!", 1)[1] not in allowed
