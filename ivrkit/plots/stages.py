@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 
 from ivrkit.plots.series import plot_joints
-from ivrkit.plots.vision import PART_COLOURS
+from ivrkit.plots.vision import PART_COLOURS, _pixel_axes
 
 #: Colours that masks are drawn in, by the colour's name; others are drawn in grey.
 _MASK_COLOURS = {"yellow": "gold", "blue": "royalblue", "green": "limegreen", "red": "crimson",
@@ -72,13 +72,7 @@ def show_masks(image, masks, *, axes=None, zoom=None, title=None):
                    interpolation="nearest")
     axes[0].set_title(title or "image", fontsize=10)
     axes[1].set_title("your masks", fontsize=10)
-    for ax in axes:
-        if zoom is not None:
-            ax.set_xlim(zoom[0], zoom[1])
-            ax.set_ylim(zoom[3], zoom[2])
-        ax.set_xlabel("u (px)")
-        ax.set_ylabel("v (px)")
-    return axes
+    return _pixel_axes(axes, zoom)
 
 
 def show_centres(image, centres, *, truth=None, colour="black", ax=None, margin=30,

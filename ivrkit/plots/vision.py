@@ -108,6 +108,12 @@ def show_labels(image, *, axes=None, zoom=None, title=None):
     axes[1].imshow(labels, cmap=palette, vmin=-0.5, vmax=7.5, interpolation="nearest")
     axes[0].set_title(title or "image", fontsize=10)
     axes[1].set_title("labels: hue bands, dark, background", fontsize=10)
+    return _pixel_axes(axes, zoom)
+
+
+def _pixel_axes(axes, zoom):
+    """Label image axes in pixels and, given ``zoom = (u0, u1, v0, v1)``, show only that window
+    (v down, as the image)."""
     for ax in axes:
         if zoom is not None:
             ax.set_xlim(zoom[0], zoom[1])
