@@ -36,6 +36,7 @@ import numpy as np
 
 from ivrkit import kinematics
 from ivrkit.checks import check_array
+from ivrkit.law import fitted_velocity
 
 
 def slope(times, points):
@@ -65,15 +66,7 @@ def slope(times, points):
     """
     times = check_array("times", times, (None,))
     points = check_array("points", points, (len(times), 3))
-    return _slope(times, points)
-
-
-def _slope(times, points):
-    centred = times - times.mean()
-    spread = float(centred @ centred)
-    if spread < 1e-12:
-        return np.zeros(3)
-    return centred @ (points - points.mean(axis=0)) / spread
+    return fitted_velocity(times, points)
 
 
 @dataclass
@@ -90,7 +83,7 @@ class _Track:
     def velocity(self):
         if len(self.times) < 2:
             return np.zeros(3)
-        return _slope(np.array(self.times), np.array(self.points))
+        return fitted_velocity(np.array(self.times), np.array(self.points))
 
     def predict(self, t):
         if not self.times:

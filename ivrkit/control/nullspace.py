@@ -26,9 +26,9 @@ Positions in metres, world frame; angles in radians.
 
 import numpy as np
 
-from ivrkit import kinematics
 from ivrkit.checks import check_array, check_number, check_q
 from ivrkit.clearance import BOX_HALF_SIZE, box_offset
+from ivrkit.law import avoidance_gradient, link_samples
 
 
 def keep_out(target, box, distance):
@@ -110,22 +110,7 @@ def link_points(q, *, per_link=4):
     q = check_q(_one(q))
     if int(per_link) != per_link or per_link < 1:
         raise ValueError(f"per_link must be a positive integer, got {per_link!r}")
-    return _link_points(q, int(per_link))
-
-
-def _link_points(q, per_link):
-    """:func:`link_points` for an already-checked ``(4,)`` ``q``."""
-    positions = kinematics.joint_positions(q, check=False)
-    derivatives = kinematics.joint_jacobians(q, check=False)
-    points = [positions[name] for name in kinematics.POINT_NAMES]
-    jacobians = [derivatives[name] for name in kinematics.POINT_NAMES]
-    s = np.arange(1, per_link + 1) / per_link
-    out_points, out_jacobians = [], []
-    for start, end in ((1, 2), (2, 3)):  # blue -> green, green -> red
-        out_points.append((1 - s)[:, None] * points[start] + s[:, None] * points[end])
-        out_jacobians.append((1 - s)[:, None, None] * jacobians[start]
-                             + s[:, None, None] * jacobians[end])
-    return np.concatenate(out_points), np.concatenate(out_jacobians)
+    return link_samples(q, int(per_link))
 
 
 def avoidance_velocity(q, box, *, gain=1.0, softness=0.3, per_link=4):
@@ -175,22 +160,7 @@ def avoidance_velocity(q, box, *, gain=1.0, softness=0.3, per_link=4):
     softness = check_number("softness", softness, low=0, low_open=True)
     if int(per_link) != per_link or per_link < 1:
         raise ValueError(f"per_link must be a positive integer, got {per_link!r}")
-    return _avoidance_velocity(q, centre, gain, softness, int(per_link))
-
-
-def _avoidance_velocity(q, box, gain, softness, per_link):
-    """:func:`avoidance_velocity` for already-checked inputs."""
-    points, jacobians = _link_points(q, per_link)
-    points, jacobians = points[:-1], jacobians[:-1]  # the end effector is the primary task's
-    offset = box_offset(points, box)
-    distance = np.linalg.norm(offset, axis=1)
-    weights = np.exp(-(distance - distance.min()) / softness)
-    weights /= weights.sum()
-    # Inside the box the direction is undefined; push away from its centre instead.
-    inside = distance < 1e-9
-    offset[inside] = points[inside] - box
-    unit = offset / np.linalg.norm(offset, axis=1, keepdims=True).clip(1e-12)
-    return gain * np.einsum("i,ijk,ij->k", weights, jacobians, unit)
+    return avoidance_gradient(q, centre, gain, softness, int(per_link))
 
 
 def _one(q):

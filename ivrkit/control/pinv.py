@@ -7,6 +7,8 @@
 
 Pure maths on numpy arrays (and the Jacobian of :mod:`ivrkit.kinematics`): it imports nothing
 else of :mod:`ivrkit.control`, so the loop, the null-space task and the notebooks all share it.
+The functions here check their inputs; their unchecked cores are in :mod:`ivrkit.law`,
+which the world's predictor (:mod:`ivrkit.world.predict`) shares.
 
 >>> J = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 2.0, 0.0, 0.0], [0.0, 0.0, 4.0, 0.0]])
 >>> damped_pinv(J, 0.0)
@@ -18,10 +20,9 @@ array([[1.  , 0.  , 0.  ],
 
 import numpy as np
 
-from ivrkit import geometry, kinematics
+from ivrkit import kinematics
 from ivrkit.checks import check_array, check_number, check_q
-
-_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
+from ivrkit.law import damped_inverse, task_joint_velocity
 
 
 def damped_pinv(J, damping):
@@ -57,13 +58,7 @@ def damped_pinv(J, damping):
     """
     J = check_array("J", J, (None, None))
     damping = check_number("damping", damping, low=0)
-    return _damped_pinv(J, damping)
-
-
-def _damped_pinv(J, damping):
-    if damping == 0:
-        return np.linalg.pinv(J)
-    return J.T @ np.linalg.inv(J @ J.T + damping**2 * np.eye(J.shape[0]))
+    return damped_inverse(J, damping)
 
 
 def nullspace_projector(jacobian, damping):
@@ -142,22 +137,4 @@ def joint_velocity(q, end_effector, target, target_velocity, *, kp, kd, damping,
     kp, kd, damping = (check_number(n, x, low=0) for n, x in
                        (("kp", kp), ("kd", kd), ("damping", damping)))
     q0 = None if qdot0 is None else check_array("qdot0", qdot0, (4,))
-    return _joint_velocity(q, kd * v + kp * (x_t - x_e), damping, q0)
-
-
-def _joint_velocity(q, task_velocity, damping, qdot0=None):
-    J_full = kinematics.jacobian(q, check=False)
-    locked = np.zeros(4, dtype=bool)
-    for _ in range(4):
-        J = np.where(locked, 0.0, J_full)
-        pinv = _damped_pinv(J, damping)
-        qdot = pinv @ task_velocity
-        if qdot0 is not None:
-            qdot = qdot + (np.eye(4) - pinv @ J) @ np.where(locked, 0.0, qdot0)
-        qdot[locked] = 0.0
-        pushing = ((q <= _LIMITS[:, 0] + 1e-6) & (qdot < 0)) | ((q >= _LIMITS[:, 1] - 1e-6)
-                                                              & (qdot > 0))
-        if not np.any(pushing & ~locked):
-            return qdot
-        locked |= pushing
-    return qdot
+    return task_joint_velocity(q, kd * v + kp * (x_t - x_e), damping, q0)

@@ -33,9 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ivrkit import vision
+from ivrkit import law, vision
 from ivrkit.checks import check_array, check_number, check_q
-from ivrkit.control import estimates, nullspace, pinv
 
 #: The parts an observation must name, each a (3,) position or None.
 OBSERVED = ("end_effector", "target", "box")
@@ -183,13 +182,13 @@ def pinv_controller(tick, *, kp=2.5, kd=1.0, damping=0.3, nullspace=False, avoid
 
 
 def _pinv_controller(tick, kp, kd, damping, use_nullspace, avoid_gain, avoid_softness):
-    velocity = estimates._slope(tick.recent_t, tick.recent_target)
+    velocity = law.fitted_velocity(tick.recent_t, tick.recent_target)
     qdot0 = None
     if use_nullspace and tick.box is not None:
-        qdot0 = nullspace._avoidance_velocity(tick.q, tick.box, avoid_gain, avoid_softness,
-                                              per_link=4)
+        qdot0 = law.avoidance_gradient(tick.q, tick.box, avoid_gain, avoid_softness,
+                                               per_link=4)
     task = kd * velocity + kp * (tick.goal - tick.end_effector)
-    return pinv._joint_velocity(tick.q, task, damping, qdot0)
+    return law.task_joint_velocity(tick.q, task, damping, qdot0)
 
 
 def tracking_controller(tick, *, kp=2.5, kd=1.0, damping=0.3):

@@ -7,8 +7,9 @@ is commanded. It takes a fraction of a second, so :meth:`ivrkit.World.for_studen
 for every draw, how close the arm comes to the box with and without the null space; the real
 loop (pybullet, and vision) is measured against it by the tests and the benchmark.
 
-The law is written again here, not imported: the world sits below the controller in the kit's
-layers. Its defaults are :class:`ivrkit.control.ControlConfig`'s.
+The law's pieces are the controller's own, from :mod:`ivrkit.law` (the world sits below
+:mod:`ivrkit.control` in the kit's layers, so both take them from there). Its defaults are
+:class:`ivrkit.control.ControlConfig`'s.
 
 >>> from ivrkit.world import World
 >>> world = World.original()
@@ -23,7 +24,8 @@ import numpy as np
 
 from ivrkit import geometry, kinematics
 from ivrkit.checks import check_number
-from ivrkit.clearance import box_offset, part_clearances
+from ivrkit.clearance import part_clearances
+from ivrkit.law import avoidance_gradient, fitted_velocity, task_joint_velocity
 from ivrkit.workspace import workspace_distance
 
 _LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
@@ -112,10 +114,10 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, c
         p, b = np.asarray(target(t), float), np.asarray(box(t), float)
         times, seen = (times + [t])[-window:], (seen + [p])[-window:]
         rows.append((t, q.copy(), p, b))
-        velocity = _slope(np.array(times), np.array(seen))
+        velocity = fitted_velocity(np.array(times), np.array(seen))
         task = kd * velocity + kp * (p - kinematics.forward_kinematics(q, check=False))
-        qdot0 = _avoidance(q, b, avoid_gain, avoid_softness) if nullspace else None
-        qdot = _joint_velocity(q, task, damping, qdot0)
+        qdot0 = avoidance_gradient(q, b, avoid_gain, avoid_softness) if nullspace else None
+        qdot = task_joint_velocity(q, task, damping, qdot0)
         for _ in range(substeps):
             q = np.clip(q + qdot * dt / substeps, _LIMITS[:, 0], _LIMITS[:, 1])
     return _measured(*(np.array(column) for column in zip(*rows)))
@@ -142,51 +144,3 @@ def _measured(t, qs, targets, boxes):
     return KinematicRun(t=t, q=qs, clearance=np.min(list(gaps.values()), axis=0),
                         link_clearance=np.min([gaps[name] for name in LINK_PARTS], axis=0),
                         tracking_error=distance - workspace_distance(targets))
-
-
-def _slope(times, points):
-    centred = times - times.mean()
-    spread = float(centred @ centred)
-    if spread < 1e-12:
-        return np.zeros(3)
-    return centred @ (points - points.mean(axis=0)) / spread
-
-
-def _joint_velocity(q, task, damping, qdot0):
-    """The damped pseudo-inverse step, joints pushing at a limit locked (control.pinv's rule)."""
-    full = kinematics.jacobian(q, check=False)
-    locked = np.zeros(4, dtype=bool)
-    for _ in range(4):
-        J = np.where(locked, 0.0, full)
-        pinv = J.T @ np.linalg.inv(J @ J.T + damping ** 2 * np.eye(3))
-        qdot = pinv @ task
-        if qdot0 is not None:
-            qdot = qdot + (np.eye(4) - pinv @ J) @ np.where(locked, 0.0, qdot0)
-        qdot[locked] = 0.0
-        pushing = (((q <= _LIMITS[:, 0] + 1e-6) & (qdot < 0))
-                   | ((q >= _LIMITS[:, 1] - 1e-6) & (qdot > 0)))
-        if not np.any(pushing & ~locked):
-            return qdot
-        locked |= pushing
-    return qdot
-
-
-def _avoidance(q, box, gain, softness, per_link=4):
-    """The gradient of the smooth minimum distance from links 2 and 3 to the box (control's)."""
-    positions = kinematics.joint_positions(q, check=False)
-    derivatives = kinematics.joint_jacobians(q, check=False)
-    s = np.arange(1, per_link + 1) / per_link
-    points, jacobians = [], []
-    for start, end in (("blue", "green"), ("green", "red")):
-        points.append((1 - s)[:, None] * positions[start] + s[:, None] * positions[end])
-        jacobians.append((1 - s)[:, None, None] * derivatives[start]
-                         + s[:, None, None] * derivatives[end])
-    points, jacobians = np.concatenate(points)[:-1], np.concatenate(jacobians)[:-1]
-    offset = box_offset(points, box)
-    distance = np.linalg.norm(offset, axis=1)
-    weights = np.exp(-(distance - distance.min()) / softness)
-    weights /= weights.sum()
-    inside = distance < 1e-9
-    offset[inside] = points[inside] - box
-    unit = offset / np.linalg.norm(offset, axis=1, keepdims=True).clip(1e-12)
-    return gain * np.einsum("i,ijk,ij->k", weights, jacobians, unit)
