@@ -159,13 +159,10 @@ def avoidance_gradient(q, box, gain, softness, per_link=4):
 
     Parameters
     ----------
-    q : (4,) float, radians
-    box : (3,) float, m
-        The box's centre.
-    gain : float, >= 0
-        :math:`k_0`, rad/s per m of distance gradient.
-    softness : float, > 0, m
-        :math:`\\sigma`.
+    q, box : (4,) and (3,) float ndarrays, radians and m
+        The joint angles (within their limits) and the box's centre.
+    gain, softness : float, rad/s per m and m
+        :math:`k_0 \\ge 0` and :math:`\\sigma > 0`.
     per_link : int, >= 1
 
     Returns
@@ -201,8 +198,8 @@ def fitted_velocity(times, points):
 
     Parameters
     ----------
-    times : (k,) float, seconds
-    points : (k, 3) float, m
+    times, points : (k,) and (k, 3) float ndarrays, s and m
+        When each point was seen, and the points.
 
     Returns
     -------
