@@ -302,6 +302,41 @@ class Sim:
         self._check_open()
         return self._renderer.render(self._client, self._bodies, self._light())
 
+    def render_then(self, function):
+        """Render both cameras and apply ``function`` to each image, each where it was drawn.
+
+        With the render worker running, the worker applies ``function`` to camera 2's image
+        while this process draws camera 1 and applies it to that: the per-image share of vision
+        (say) runs at once too. That needs ``function`` defined at the top level of an
+        importable module (not a notebook's or a script's ``__main__``, not a lambda) and a
+        picklable result; otherwise, or without the worker, both are applied here. The result is
+        the same either way.
+
+        Parameters
+        ----------
+        function : callable ``(H, W, 3) uint8 -> object``
+
+        Returns
+        -------
+        images : tuple of two (H, W, 3) uint8 RGB arrays
+        results : tuple of two objects
+            ``(function(images[0]), function(images[1]))``.
+
+        Raises
+        ------
+        TypeError
+            If ``function`` is not callable; and whatever ``function`` raises.
+
+        >>> with Sim(image_size=32) as sim:
+        ...     images, means = sim.render_then(np.mean)
+        >>> bool(means[0] == images[0].mean()), bool(means[1] == images[1].mean())
+        (True, True)
+        """
+        self._check_open()
+        if not callable(function):
+            raise TypeError(f"function must be callable, got {type(function).__name__}")
+        return self._renderer.render(self._client, self._bodies, self._light(), then=function)
+
     def segmentation(self):
         """Which part of the world each pixel shows, per camera (for tests and grading only).
 

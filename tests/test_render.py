@@ -270,3 +270,78 @@ def test_a_forked_copy_draws_itself_and_leaves_the_worker_alone():
         assert os.WEXITSTATUS(status) == 0
         assert running(pid) and sim.render_worker_pid == pid
         assert_same(sim.render(), serial.render(), "after a forked copy closed")
+
+
+# -- render_then: a function applied to each image where it was drawn --------------------------
+
+PIXEL_SUM = """
+import os
+
+
+def pid_and_sum(image):
+    return os.getpid(), int(image.astype(int).sum())
+
+
+def fails(image):
+    raise ValueError(f"no luck with {image.shape}")
+
+
+def unpicklable(image):
+    return lambda: int(image.sum())
+"""
+
+
+@pytest.fixture
+def helpers(tmp_path, monkeypatch):
+    """A module of image functions importable here and in a worker started from now on."""
+    (tmp_path / "render_then_helpers.py").write_text(PIXEL_SUM)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    paths = [str(tmp_path)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(paths))
+    import render_then_helpers
+
+    yield render_then_helpers
+    sys.modules.pop("render_then_helpers", None)
+
+
+def test_render_then_applies_the_function_where_each_camera_was_drawn(helpers):
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        for tick in range(3):
+            for world in (sim, serial):
+                world.command(trajectories.sinusoidal_joints(world.t))
+                world.step(0.8)
+            images, results = sim.render_then(helpers.pid_and_sum)
+            assert_same(images, serial.render(), f"render_then at tick {tick}")
+            assert [r[1] for r in results] == [int(i.astype(int).sum()) for i in images]
+            here, there = (r[0] for r in results)
+            assert here == os.getpid()
+            if tick:  # the first render starts the worker and draws both here
+                assert there == sim.render_worker_pid != os.getpid()
+            serial_images, serial_results = serial.render_then(helpers.pid_and_sum)
+            assert [r[0] for r in serial_results] == [os.getpid()] * 2
+
+
+def test_render_then_does_here_what_the_worker_cannot(helpers):
+    """A lambda (not importable), a result that will not pickle: applied here, the same result."""
+    with Sim(SIZE, parallel_render=True) as sim:
+        sim.render()
+        images, sums = sim.render_then(lambda image: int(image.astype(int).sum()))
+        assert sums == tuple(int(i.astype(int).sum()) for i in images)
+        images, made = sim.render_then(helpers.unpicklable)
+        assert [m() for m in made] == [int(i.sum()) for i in images]
+        assert sim.render_worker_pid is not None
+
+
+def test_render_then_raises_what_the_function_raises_and_carries_on(helpers):
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        sim.render()
+        pid = sim.render_worker_pid
+        for world in (sim, serial):
+            with pytest.raises(ValueError, match=rf"no luck with \({SIZE}, {SIZE}, 3\)"):
+                world.render_then(helpers.fails)
+        assert sim.render_worker_pid == pid, "the worker keeps running"
+        sim.set_joints([0.0, 0.5, 0.3, -0.4])
+        serial.set_joints([0.0, 0.5, 0.3, -0.4])
+        assert_same(sim.render(), serial.render(), "after the error")
+        with pytest.raises(TypeError, match="function must be callable, got int"):
+            sim.render_then(3)

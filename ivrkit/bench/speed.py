@@ -4,7 +4,8 @@ Timings are wall-clock (``time.perf_counter``) and reported as the median of N r
 best of N kept in the row's details: on a shared machine the median says what a student will
 see, the best what the code costs. Comparisons are made inside one run, interleaved tick by tick,
 so that a busy machine slows both sides alike: ivrkit's *vision tick* (``step(0.1)`` and
-``render()`` of both cameras, drawn at once and, in a second Sim, in turn) against two bare
+``render()`` of both cameras, drawn at once and, in a second Sim, in turn), and the whole tick
+with vision (:func:`ivrkit.vision.look` against ``render()`` then ``observe()``), against two bare
 pybullet renders of the robot URDF alone, in a client of its own, posed the same way.
 
 >>> section = measure_render((32,), repeats=1)
@@ -26,7 +27,7 @@ from ivrkit.camera import default_cameras
 from ivrkit.data import urdf_path
 from ivrkit.progress import progress_bar
 from ivrkit.sim import Sim
-from ivrkit.vision import observe
+from ivrkit.vision import look, observe
 
 #: The solution notebooks the kit ships, in course order (``solutions/NAME.ipynb``).
 NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
@@ -75,11 +76,13 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
 
     Two Sims run the same commands, one with ``parallel_render=True`` (camera 2 drawn in the
     render worker while camera 1 is drawn here), one with ``parallel_render=False``. Each tick
-    commands the sinusoidal joints, then times, interleaved: (a) each Sim's ``step(interval)`` and
-    ``render()``; (b) two bare ``getCameraImage`` calls of the robot URDF alone, posed like the
-    simulated arm, in a pybullet client of its own, one after the other; (c) the vision pipeline
-    (:func:`ivrkit.vision.observe`) on each Sim's images, the second view in a thread for the first
-    Sim's (``parallel=True``) and in turn, observe's default, for the second's. The two Sims' images, and what vision makes of them, must be the same.
+    commands the sinusoidal joints, then times, interleaved: (a) the first Sim's whole vision
+    tick, ``step(interval)`` then :func:`ivrkit.vision.look` (both cameras drawn, and each image's
+    share of vision done, at once), then its ``render()`` again alone; (b) the second Sim's
+    ``step(interval)``, ``render()`` and :func:`ivrkit.vision.observe`, in turn; (c) two bare
+    ``getCameraImage`` calls of the robot URDF alone, posed like the simulated arm, in a pybullet
+    client of its own, one after the other. The two Sims' images, and what vision makes of them,
+    must be the same, bit for bit.
 
     Parameters
     ----------
@@ -106,53 +109,60 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     >>> section.rows[3].name, section.rows[3].value > 0
     ('vision tick / bare renders', True)
     """
-    on = {"ms": [], "cpu": [], "vision": [], "vision cpu": []}
-    off = {"ms": [], "cpu": [], "vision": [], "vision cpu": []}
+    on = {"ms": [], "loop": [], "cpu": [], "render cpu": []}
+    off = {"ms": [], "loop": [], "vision": []}
     bare_ms = []
     previous = None
     with Sim(image_size=image_size, parallel_render=True) as sim, \
             Sim(image_size=image_size, parallel_render=False) as serial, \
             _BareRobot(image_size) as bare:
         startup = _startup_ms(sim)
+        look(sim)  # the worker imports the vision it is to apply
         serial.render()
         bare.render()
         for _ in progress_bar(range(ticks), enabled=progress, description="vision ticks"):
-            for world, times in ((sim, on), (serial, off)):
+            for world in (sim, serial):
                 world.command(trajectories.sinusoidal_joints(world.t))
-                start, start_cpu = time.perf_counter(), np.array(_cpu_seconds(world))
-                world.step(interval)
-                images = world.render()
-                times["ms"].append((time.perf_counter() - start) * 1000)
-                times["cpu"].append((np.array(_cpu_seconds(world)) - start_cpu) * 1000)
-                times["images"] = images
-            if not all(np.array_equal(a, b) for a, b in zip(on["images"], off["images"])):
+            start, start_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+            sim.step(interval)
+            stepped, stepped_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+            images, seen = look(sim, previous=previous)
+            looked, looked_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+            again = sim.render()  # the same pose again: the step and the renders alone
+            on["ms"].append((stepped - start + time.perf_counter() - looked) * 1000)
+            on["render cpu"].append((stepped_cpu - start_cpu + np.array(_cpu_seconds(sim))
+                                     - looked_cpu) * 1000)
+            on["loop"].append((looked - start) * 1000)
+            on["cpu"].append((looked_cpu - start_cpu) * 1000)
+
+            start = time.perf_counter()
+            serial.step(interval)
+            serial_images = serial.render()
+            rendered = time.perf_counter()
+            serial_seen = observe(serial_images, serial.cameras, previous=previous)
+            off["ms"].append((rendered - start) * 1000)
+            off["vision"].append((time.perf_counter() - rendered) * 1000)
+            off["loop"].append((time.perf_counter() - start) * 1000)
+            if not all(np.array_equal(a, b) and np.array_equal(a, c)
+                       for a, b, c in zip(images, serial_images, again)):
                 raise RuntimeError(f"the cameras drawn at once differ from those drawn in turn "
                                    f"at t={sim.t:g} s")
+            if not _same_observation(seen, serial_seen):
+                raise RuntimeError(f"vision of the views at once (vision.look) differs from in "
+                                   f"turn at t={sim.t:g} s: {seen!r} vs {serial_seen!r}")
             bare.set_joints(sim.truth().joints)
             start = time.perf_counter()
             bare.render()
             bare_ms.append((time.perf_counter() - start) * 1000)
-            seen = []
-            for world, times, parallel in ((sim, on, True), (serial, off, False)):
-                start, start_cpu = time.perf_counter(), time.process_time()
-                seen.append(observe(times["images"], world.cameras, previous=previous,
-                                    parallel=parallel))
-                times["vision"].append((time.perf_counter() - start) * 1000)
-                times["vision cpu"].append((time.process_time() - start_cpu) * 1000)
-            if not _same_observation(*seen):
-                raise RuntimeError(f"the two views' vision at once differs from in turn at "
-                                   f"t={sim.t:g} s: {seen[0]!r} vs {seen[1]!r}")
-            previous = seen[0].joints
+            previous = seen.joints
     tick_ms, serial_ms, bare_ms = np.array(on["ms"]), np.array(off["ms"]), np.array(bare_ms)
-    # observe's default does the views in turn (its thread measured no faster): both loops add it.
+    loop_ms, serial_loop_ms = np.array(on["loop"]), np.array(off["loop"])
     vision_ms, size = np.array(off["vision"]), f"{image_size} px"
-    loop_ms, serial_loop_ms = tick_ms + vision_ms, serial_ms + vision_ms
-    # (ticks, 2): this process's and the worker's CPU milliseconds. On two free cores a tick
-    # would take the longer of the two, then vision: a load-free estimate of the wall clock.
+    # (ticks, 2): this process's and the worker's CPU milliseconds in the whole vision tick. On
+    # two free cores a tick would take the longer of the two: a load-free estimate.
     on_cpu = np.array(on["cpu"])
     main_cpu, worker_cpu = on_cpu.mean(axis=0)
-    free_cores = interval * 1000 / max(max(main_cpu, worker_cpu)
-                                       + float(np.mean(off["vision cpu"])), 1e-3)
+    free_cores = interval * 1000 / max(max(main_cpu, worker_cpu), 1e-3)
 
     def factor(milliseconds):
         return float(interval * 1000 / max(np.median(milliseconds), 1e-3))
@@ -170,35 +180,39 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
             below=False, note=(f"{interval:g} s simulated / median wall-clock tick; best tick "
                                f"{interval * 1000 / tick_ms.min():.2f} x"),
             details={"best": float(interval * 1000 / tick_ms.min())}),
-        Row("real-time factor of a vision tick, CPU time", factor(on_cpu.sum(axis=1)), "x",
+        Row("real-time factor of a vision tick, CPU time",
+            factor(np.array(on["render cpu"]).sum(axis=1)), "x",
             limit=REAL_TIME_LIMIT, below=False,
             note="median CPU time per tick, the render worker's included: what other "
                  "processes' load does not change"),
         _timing_row("vision pipeline per tick", vision_ms,
-                    note="vision.observe: spheres, joint angles, target, box"),
-        _timing_row("vision pipeline per tick, the second view in a thread", on["vision"],
-                    note="vision.observe(parallel=True), same run, interleaved"),
+                    note="vision.observe: spheres, joint angles, target, box; in turn"),
+        _timing_row(f"vision tick + vision pipeline: step({interval:g}) and vision.look, {size}",
+                    loop_ms, note="both cameras drawn and their vision done at once, median of "
+                                  f"{ticks}"),
         Row("real-time factor, vision tick + vision pipeline", factor(loop_ms), "x",
-            limit=LOOP_REAL_TIME_LIMIT, below=False, note="median wall-clock"),
+            limit=LOOP_REAL_TIME_LIMIT, below=False,
+            note=f"median wall-clock; best tick {interval * 1000 / loop_ms.min():.2f} x",
+            details={"best": float(interval * 1000 / loop_ms.min())}),
         Row("real-time factor, vision tick + vision pipeline, CPU time",
-            factor(on_cpu.sum(axis=1) + np.array(off["vision cpu"])), "x",
+            factor(on_cpu.sum(axis=1)), "x",
             note="median CPU time, the render worker's included"),
     ]
     if worker_cpu > 0:  # the worker's CPU time is known (Linux)
         rows += [
             Row("CPU per vision tick, this process", float(main_cpu), "ms",
-                note="parallel_render=True, mean: step, camera 1, the pose sent, camera 2 read"),
+                note="mean: step, camera 1 and its vision, the pose sent, camera 2's read, "
+                     "the two views' vision put together"),
             Row("CPU per vision tick, the render worker", float(worker_cpu), "ms",
                 note="mean over the run (/proc counts in clock ticks)"),
             Row("real-time factor, vision tick + vision pipeline, two free cores (estimate)",
                 free_cores, "x", limit=LOOP_REAL_TIME_LIMIT, below=False,
-                note="from CPU times, not measured: the longer process's CPU per tick, then "
-                     "vision's"),
+                note="from CPU times, not measured: the longer process's CPU per tick"),
         ]
     rows += [
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
             factor(serial_loop_ms), "x",
-            note="parallel_render=False, same run"),
+            note="parallel_render=False: step, render(), observe(); same run, interleaved"),
         Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
             "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
                                  "two bare renders in turn"),

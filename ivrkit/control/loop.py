@@ -377,7 +377,11 @@ def _run(sim, seconds, config, progress, observe, controller, labels):
     rows = []
     for index in progress_bar(range(ticks), enabled=progress, description="follow_target"):
         t = sim.t
-        seen_parts = stages.observed_parts(observe(sim.render(), sim.cameras),
+        # The kit's vision does each image's share where it was drawn (vision.look): the same
+        # numbers as observe(sim.render(), sim.cameras), both cameras' at once.
+        observation = (vision.look(sim)[1] if observe is vision.observe
+                       else observe(sim.render(), sim.cameras))
+        seen_parts = stages.observed_parts(observation,
                                            f"observe ({labels['observe']}) at tick {index}")
         x_e, x_t, box, seen = estimates._filter(t, seen_parts, tracks, q, config, x_e)
         truth = sim.truth()

@@ -1,7 +1,12 @@
 """The render worker: a process with a mirror of the world that draws camera 2 on request.
 
+A request may also name a function to apply to the image where it was drawn (the per-image share
+of vision, say): the worker imports it by its module and name, and sends back what it returned
+along with the pixels, so that the two cameras' images are drawn *and* processed at once.
+
 The worker is a fresh Python (``sys.executable``) that imports only ivrkit's lower layers and
-pybullet; it reads requests from its stdin and writes raw RGB bytes to its stdout (a pipe costs
+pybullet (and the modules of the functions it is asked to apply, when first asked); it reads
+requests from its stdin and writes raw RGB bytes to its stdout (a pipe costs
 about 0.4 ms an 800 px image; shared memory would save 0.2 ms of a 17 ms render, and need a
 resource tracker). It starts without re-running the caller's script (as multiprocessing's "spawn"
 would, for a script without a ``__main__`` guard), ignores Ctrl-C (the Sim's process handles it),
@@ -9,8 +14,10 @@ and exits on end of file: when :meth:`RenderWorker.close` runs, and when the Sim
 however it dies.
 """
 
+import importlib
 import json
 import os
+import pickle
 import struct
 import subprocess
 import sys
@@ -78,19 +85,32 @@ class PairRenderer:
         worker = self._worker
         return None if worker is None or worker.closed else worker.pid
 
-    def render(self, client, bodies, light):
-        """Both cameras of the world in ``client`` under ``light``: two ``(H, W, 3) uint8``."""
+    def render(self, client, bodies, light, then=None):
+        """Both cameras of the world in ``client`` under ``light``: two ``(H, W, 3) uint8``.
+
+        With ``then``, also ``(then(image1), then(image2))``, each computed in the process that
+        drew the image when ``then`` is :func:`importable` (else both here): returns
+        ``(images, results)``.
+        """
         worker = self._worker
         if worker is not None and worker._owner != os.getpid():
             worker = self._worker = None  # a forked copy of the Sim draws both itself
             self.parallel = False
         if worker is not None and not worker.closed:
             try:
-                worker.request(pose(client, bodies), light.ambient)
+                address = importable(then)
+                worker.request(pose(client, bodies), light.ambient, then=address)
                 first = self.draw(client, 0, light)[0]
-                return first, worker.result()
-            except RuntimeError:  # the worker stopped: draw camera 2 here from now on
-                pass
+                done = None if then is None else then(first)
+                second, there = worker.result()
+                if then is None:
+                    return first, second
+                if address is None or there is None:  # not to be had there: do it here
+                    there = (then(second),)
+                return (first, second), (done, there[0])
+            except RuntimeError as error:  # the worker stopped: draw camera 2 here from now on
+                if not worker.closed:  # the function raised here, not the worker
+                    raise
             except BaseException:  # an interrupt; a worker that lost its stream starts again
                 self._worker = None if worker.closed else worker
                 raise
@@ -101,7 +121,8 @@ class PairRenderer:
                                             specular=light.specular, direction=light.direction)
             except (OSError, RuntimeError):  # no process to be had: draw both here
                 self.parallel = False
-        return tuple(self.draw(client, camera, light)[0] for camera in (0, 1))
+        images = tuple(self.draw(client, camera, light)[0] for camera in (0, 1))
+        return images if then is None else (images, tuple(then(image) for image in images))
 
     def draw(self, client, camera, light, flags=None):
         """One camera here (:func:`draw`)."""
@@ -134,7 +155,7 @@ class RenderWorker:
     def __init__(self, robot, size, view, projection, *, diffuse=0.5, specular=0.05,
                  direction=(1.0, -1.0, 2.0)):
         self.size = size
-        self._sequence, self._ready = 0, False
+        self._sequence, self._ready, self._functions = 0, False, {}
         settings = json.dumps([robot, size, [float(x) for x in view],
                                [float(x) for x in projection], float(diffuse), float(specular),
                                [float(x) for x in direction]]).encode()
@@ -146,19 +167,35 @@ class RenderWorker:
             [sys.executable, "-c", "from ivrkit.render.worker import serve; serve()"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
         self.pid, self._owner = self._process.pid, os.getpid()
-        self._send(struct.pack("<I", len(settings)) + settings)
+        self._send(_message(b"", settings))
 
-    def request(self, values, ambient):
+    def request(self, values, ambient, then=None):
         """Ask for the camera drawn with the world in the :func:`pose` ``values``, and the light's
-        ``ambient`` coefficient; :meth:`result` returns it."""
+        ``ambient`` coefficient; :meth:`result` returns it.
+
+        ``then``: the ``"module:name"`` of a function (:func:`importable`) to apply to the image
+        there; :meth:`result` returns what it gave.
+        """
+        if then is not None and then not in self._functions:  # the worker imports it once
+            self._functions[then] = len(self._functions) + 1
+            self._send(_message(b"F", then.encode()))
         # Numbered, so that a reply left unread by an interrupted render is never taken for this
         # one: the number goes up before the request leaves, whatever stops it.
         self._sequence += 1
-        message = np.concatenate([[self._sequence, ambient], np.asarray(values, dtype=float)])
-        self._send(struct.pack("<I", message.nbytes) + message.astype("<f8").tobytes())
+        header = [self._sequence, ambient, 0 if then is None else self._functions[then]]
+        message = np.concatenate([header, np.asarray(values, dtype=float)])
+        self._send(_message(b"R", message.astype("<f8").tobytes()))
 
     def result(self):
-        """``(size, size, 3) uint8`` RGB: the camera asked for by the last :meth:`request`.
+        """The camera asked for by the last :meth:`request`, and what its function gave.
+
+        Returns
+        -------
+        image : (size, size, 3) uint8 RGB
+        there : 1-tuple or None
+            ``(value,)``, what the request's ``then`` returned in the worker; None if the request
+            named no function, or the worker could not apply it (it could not import it, the
+            function raised, or its value would not pickle): then apply it here.
 
         Raises
         ------
@@ -168,12 +205,15 @@ class RenderWorker:
         if not self._ready:
             self._read(bytearray(1))
             self._ready = True
-        image, number = np.empty((self.size, self.size, 3), dtype=np.uint8), np.zeros(1, "<f8")
+        image, number = np.empty((self.size, self.size, 3), dtype=np.uint8), np.zeros(2, "<f8")
         while True:  # replies come in order: older ones are skipped
             self._read(memoryview(number).cast("B"))
             self._read(memoryview(image).cast("B"))
+            extra = bytearray(int(number[1]))
+            if extra:
+                self._read(extra)
             if number[0] == self._sequence:
-                return image
+                return image, (pickle.loads(extra) if extra else None)
 
     @property
     def closed(self):
@@ -253,20 +293,71 @@ def serve():
     client = pybullet.connect(pybullet.DIRECT)
     bodies = load_world(client, robot)
     replies.write(b"\x01")
+    functions = [None]  # by number: the functions requests may name, or None if not to be had
     while True:
         message = _read_message(requests)
         if message is None:
             return
-        values = np.frombuffer(message, dtype="<f8")
-        place(client, bodies, values[2:])
+        if message[:1] == b"F":
+            functions.append(_import(message[1:].decode()))
+            continue
+        values = np.frombuffer(message, dtype="<f8", offset=1)
+        place(client, bodies, values[3:])
         light = Light(float(values[1]), diffuse, specular, tuple(direction))
         image, _ = draw(client, size, view, projection, light)
+        extra = _apply(functions[int(values[2])], image)
         try:
-            for part in (values[:1].tobytes(), memoryview(image).cast("B")):
+            for part in (np.array([values[0], len(extra)], "<f8").tobytes(),
+                         memoryview(image).cast("B"), extra):
+                part = memoryview(part)
                 while part:  # a raw write may take only some of the bytes
                     part = part[replies.write(part):]
         except OSError:  # the Sim is gone
             return
+
+
+def importable(function):
+    """``"module:name"`` by which a worker can import ``function``, or None if it cannot.
+
+    A function defined at the top level of a module other than ``__main__`` (a notebook's or a
+    script's own functions, lambdas and nested functions are not importable elsewhere).
+
+    >>> importable(parallel_wanted)
+    'ivrkit.render.worker:parallel_wanted'
+    >>> importable(lambda image: image) is None, importable(None) is None
+    (True, True)
+    """
+    module, name = getattr(function, "__module__", None), getattr(function, "__qualname__", "")
+    if module in (None, "__main__") or not name.isidentifier():
+        return None
+    if getattr(sys.modules.get(module), name, None) is not function:
+        return None
+    return f"{module}:{name}"
+
+
+def _import(address):
+    """The function at ``"module:name"``, or None if it cannot be imported here."""
+    module, name = address.split(":")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except Exception:  # the Sim's process applies it itself
+        return None
+
+
+def _apply(function, image):
+    """``function(image)`` pickled, or b"" if there is no function or it raised (the Sim's process
+    calls it again, and sees its error there)."""
+    if function is None:
+        return b""
+    try:
+        return pickle.dumps((function(image),), protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:
+        return b""
+
+
+def _message(kind, payload):
+    """A message: a 4-byte length, then ``kind`` and ``payload``."""
+    return struct.pack("<I", len(kind) + len(payload)) + kind + payload
 
 
 def _read_message(stream):

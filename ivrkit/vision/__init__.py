@@ -14,7 +14,8 @@ its segmentation masks. The stages are modules of their own, in the order the da
   (:func:`match_templates`);
 - :mod:`ivrkit.vision.target` — the orange sphere and box found and located
   (:func:`find_target`, :func:`locate_target`, :func:`locate_box`);
-- :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`);
+- :mod:`ivrkit.vision.observe` — all of it for one control tick (:func:`observe`; :func:`look`
+  renders a Sim's cameras and observes them, each image's share where it was drawn);
 - :mod:`ivrkit.vision.joint1` — option 4.1, joint 1 moving: q1..q4 from the spheres, the two
   branches and continuity (:func:`all_joint_angles`, :func:`estimate_motion`);
 - :mod:`ivrkit.vision.silhouette` — option 4.3, black joints: the spheres as discs of the dark
@@ -43,7 +44,7 @@ from ivrkit.vision.colours import (COLOURS, HUE_BANDS, LabelledImage, classify, 
                                    image_scale)
 from ivrkit.vision.detection import Blob, blob, find_spheres, fit_circle, sphere_centre
 from ivrkit.vision.matching import TemplateMatch, match_templates, template_masks
-from ivrkit.vision.observe import Observation, observe
+from ivrkit.vision.observe import Observation, look, observe
 from ivrkit.vision.reconstruction import (
                                           PARENTS,
                                           intersect_rays,
@@ -61,7 +62,7 @@ __all__ = [
     "TemplateMatch", "arm_points", "blob", "classify", "closed_form_angles", "colour_mask",
     "find_box", "find_spheres", "find_target", "fit_circle", "image_scale", "intersect_rays",
     "joint_angles", "locate_box", "locate_spheres", "locate_spheres_naive", "locate_target",
-    "match_templates", "naive_reconstruction", "naive_scale", "observe", "sphere_centre",
+    "look", "match_templates", "naive_reconstruction", "naive_scale", "observe", "sphere_centre",
     "template_masks", "triangulate",
     # options 4.1 (joint 1 moving) and 4.3 (black joints)
     "all_joint_angles", "closed_form_branches", "dark_mask", "estimate_motion",

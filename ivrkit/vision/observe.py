@@ -107,7 +107,53 @@ def observe(images, cameras, *, previous=None, method="least_squares", parallel=
         raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
     if not (isinstance(parallel, bool) or parallel == "auto"):
         raise ValueError(f"parallel must be one of {PARALLEL_MODES!r}, got {parallel!r}")
-    views = _views(images, parallel_wanted(parallel))
+    return _combine(_views(images, parallel_wanted(parallel)), cameras, previous, method)
+
+
+def look(sim, *, previous=None, method="least_squares"):
+    """Render both of ``sim``'s cameras and run :func:`observe` on them, each image's share where
+    it was drawn.
+
+    Each image's own share of the work (its labels, sphere discs, orange pieces) is done by the
+    process that drew it (:meth:`ivrkit.Sim.render_then`): with the render worker, camera 2's
+    in the worker while this process draws and reads camera 1. The numbers are the same as
+    ``observe(sim.render(), sim.cameras)``, in less time where a second core is free.
+
+    Parameters
+    ----------
+    sim : ivrkit.Sim
+    previous : (3,) float, radians, optional
+    method : {"least_squares", "closed_form"}
+        As for :func:`observe`.
+
+    Returns
+    -------
+    images : tuple of two (H, W, 3) uint8 RGB arrays
+        What the cameras drew.
+    observation : Observation
+
+    Raises
+    ------
+    ValueError
+        If ``previous`` or ``method`` is bad, or ``sim`` is closed.
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=800) as sim:
+    ...     sim.set_joints([0.0, 0.4, -0.3, 0.6])
+    ...     images, seen = look(sim)
+    ...     same = observe(images, sim.cameras)
+    >>> seen.joints.round(2), bool((seen.joints == same.joints).all())
+    (array([ 0.4, -0.3,  0.6]), True)
+    """
+    previous = None if previous is None else check_array("previous", previous, (3,))
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
+    images, views = sim.render_then(_one_view)
+    return images, _combine(views, sim.cameras, previous, method)
+
+
+def _combine(views, cameras, previous, method):
+    """The Observation from both images' :func:`_one_view`."""
     labelled_images, orange = [v[0] for v in views], [v[2] for v in views]
     spheres, uv = _locate_spheres(labelled_images, cameras, [v[1] for v in views])
     pixels = tuple(dict(uv[k], target=orange[k].target, box=orange[k].box) for k in (0, 1))
