@@ -115,8 +115,8 @@ HEADLINES = (
     Headline("vision tick + vision pipeline, real-time factor, wall clock / CPU time", "tick",
              ("real-time factor, vision tick + vision pipeline",
               "real-time factor, vision tick + vision pipeline, CPU time")),
-    Headline("vision tick + vision pipeline, real-time factor, at once / in turn "
-             "(parallel_render)", "tick",
+    Headline("vision tick + vision pipeline, real-time factor, at once (vision.look) / in turn "
+             "(parallel_render=False)", "tick",
              ("real-time factor, vision tick + vision pipeline",
               "real-time factor, vision tick + vision pipeline, cameras drawn in turn")),
     Headline("vision tick + vision pipeline / two bare renders in turn", "tick",
