@@ -32,7 +32,10 @@ from ivrkit.vision import look, observe
 #: The solution notebooks the kit ships, in course order (``solutions/NAME.ipynb``).
 NOTEBOOKS = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
              "04_target_detection", "05_forward_kinematics", "06_closed_loop_control",
-             "07_null_space_control", "08_joint1_moving")
+             "07_null_space_control", "08_joint1_moving", "09_black_joints")
+
+#: Issue 16: every solution notebook together, headless on two cores, within three minutes.
+NOTEBOOKS_LIMIT = 180.0  # seconds
 
 #: The world issue's requirements on one vision tick at 800 px.
 TICK_COST_LIMIT = 1.5     # at most 1.5x two bare pybullet renders
@@ -311,7 +314,7 @@ def measure_notebooks(directory="solutions", *, names=NOTEBOOKS, timeout=1800, p
         rows.append(Row(name, _execute(directory / f"{name}.ipynb", timeout), "s",
                         note="nbclient, one run"))
     rows.append(Row("all notebooks, total", sum(row.value for row in rows), "s",
-                    note=f"{len(names)} notebooks, one after the other"))
+                    limit=NOTEBOOKS_LIMIT, note=f"{len(names)} notebooks, one after the other"))
     return Section("notebooks", f"Speed: executing the solution notebooks ({directory}/)", rows)
 
 
