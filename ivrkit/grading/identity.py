@@ -6,7 +6,7 @@ code runs first), and takes the first of, in this order:
 1. ``metadata`` — the notebook's ``metadata.ivrkit.student_id`` (written by whoever hands the
    student a notebook of their own, e.g. a class's student kits);
 2. ``nbgrader folder`` — ``.../submitted/<id>/<assignment>/<NN_name>.ipynb`` (nbgrader's
-   exchange puts each student's files there);
+   exchange puts each student's files there), or ``.../submitted/<id>/<NN_name>.ipynb``;
 3. ``file name`` — ``<id>_<NN_name>.ipynb`` (how a learning platform names downloads);
 4. ``id cell`` — the literal the notebook's id cell gives: ``STUDENT_ID = "s1234567"``.
 
@@ -55,9 +55,12 @@ def _from_metadata(notebook):
 
 
 def _from_folder(path):
+    """``submitted/<id>/<assignment>/<file>`` (nbgrader's exchange), or ``submitted/<id>/<file>``
+    (a class's folders laid out by hand)."""
     parts = Path(path).parts
-    if len(parts) >= 4 and parts[-4] == "submitted":
-        return parts[-3]
+    for depth in (4, 3):
+        if len(parts) >= depth and parts[-depth] == "submitted":
+            return parts[-depth + 1]
     return None
 
 

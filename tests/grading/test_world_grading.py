@@ -81,6 +81,7 @@ def _nb(student_id=None, metadata_id=None):
     ("x/01_world_toy.ipynb", {"metadata": {"ivrkit": {"student_id": "m1"}}, "cells": []},
      "m1", "metadata"),
     ("ex/submitted/f1/ps1/01_world_toy.ipynb", {"cells": []}, "f1", "nbgrader folder"),
+    ("ex/submitted/f2/01_world_toy.ipynb", {"cells": []}, "f2", "nbgrader folder"),
     ("x/n1_01_world_toy.ipynb", {"cells": []}, "n1", "file name"),
     ("x/01_world_toy.ipynb", {"cells": [{"cell_type": "code", "source": "STUDENT_ID = 'c1'"}]},
      "c1", "id cell"),
