@@ -131,7 +131,8 @@ def test_the_default_stages_are_the_kits_law_passed_explicitly():
     runs = []
     for stages in ({}, {"controller": control.pinv_controller, "observe": vision.observe}):
         with ivrkit.Sim(image_size=800) as sim:  # vision's templates want 800 px
-            runs.append(control.follow_target(sim, 1.6, rate=5.0, progress=False, **stages))
+            # 0.8 s at the default 10 Hz: 8 vision ticks, vision at every tick
+            runs.append(control.follow_target(sim, 0.8, progress=False, **stages))
     default, explicit = runs
     assert np.isfinite(default.target_estimate[1:]).all(), "vision should see the target"
     for field in ("q", "end_effector", "end_effector_estimate", "target_estimate", "box_estimate",
