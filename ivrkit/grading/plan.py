@@ -3,7 +3,8 @@
 :func:`assemble` merges a submission into its solution notebook. The result follows the
 solution's cells in the solution's order:
 
-- the instructor's cells (locked or plain code) come from the solution;
+- the instructor's cells (locked or plain code) come from the solution, but for those it marks
+  display-only, which no later cell needs (:mod:`ivrkit.grading.display`): they are left out;
 - each solution cell's place takes the student's code from the submission's cell with the same
   ``grade_id`` (every copy, in the submission's order, when the student duplicated it; the
   released stub when they deleted it), followed by the code cells the student added after it;
@@ -15,14 +16,14 @@ the world before every test and every instructor cell, and takes in what each in
 did. Every test part ends by publishing a fresh random nonce through the guard.
 """
 
-import ast
 import secrets
 from dataclasses import dataclass
 
 from ivrkit import coursework
-from ivrkit.coursework import python_source
 from ivrkit.coursework.worlds import ID_NAME, binds_id
 from ivrkit.grading import kernel
+from ivrkit.grading.display import display_cells, needed
+from ivrkit.grading.names import bound_names, imported_modules
 from ivrkit.world import World
 
 # What a graded function may not call itself: the simulator's ground truth.
@@ -56,91 +57,17 @@ class Plan:
     """A grading notebook: its steps, and the tests as ``((grade_id, points), ...)``.
 
     ``world`` is the :class:`ivrkit.World` its tests run in: the one given to :func:`assemble`
-    when the solution has an id cell (``STUDENT_ID = ...``), else the original.
+    when the solution has an id cell (``STUDENT_ID = ...``), else the original. ``skipped``
+    labels the solution's display-only cells left out (:mod:`ivrkit.grading.display`).
     """
 
     steps: tuple
     tests: tuple
     world: object = None
+    skipped: tuple = ()
 
     def __repr__(self):
         return f"Plan({len(self.steps)} steps, {len(self.tests)} tests)"
-
-
-# --- reading code ----------------------------------------------------------------------------
-
-def _tree(source):
-    try:
-        return ast.parse(python_source(source))
-    except SyntaxError:
-        return None
-
-
-class _Binder(ast.NodeVisitor):
-    """Collects the names a module-level block binds; function and class bodies are theirs."""
-
-    def __init__(self):
-        self.names = set()
-
-    def visit_Name(self, node):
-        if isinstance(node.ctx, (ast.Store, ast.Del)):
-            self.names.add(node.id)
-
-    def visit_FunctionDef(self, node):
-        self.names.add(node.name)
-
-    visit_AsyncFunctionDef = visit_ClassDef = visit_FunctionDef
-
-    def visit_alias(self, node):
-        self.names.add((node.asname or node.name).partition(".")[0])
-
-    def visit_Lambda(self, node):
-        pass  # a lambda's and a comprehension's variables are local to them
-
-    visit_ListComp = visit_SetComp = visit_DictComp = visit_GeneratorExp = visit_Lambda
-
-
-def bound_names(source):
-    """Return the names a cell binds at top level (assignments, defs, imports, loops, ...).
-
-    >>> sorted(bound_names("import numpy as np\\ndef f(): y = 1\\nfor i in range(2): x, z = 1, 2"))
-    ['f', 'i', 'np', 'x', 'z']
-    """
-    tree = _tree(source)
-    binder = _Binder()
-    if tree is not None:
-        binder.visit(tree)
-    return binder.names
-
-
-def imported_modules(source):
-    """Return the modules a cell imports or reaches as attributes of an imported package.
-
-    >>> sorted(imported_modules("import numpy as np\\nnp.testing.assert_allclose(1, 1)"))
-    ['numpy', 'numpy.testing', 'numpy.testing.assert_allclose']
-    """
-    tree = _tree(source)
-    if tree is None:
-        return set()
-    modules, aliases = set(), {}
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                modules.add(alias.name)
-                aliases[alias.asname or alias.name.partition(".")[0]] = (
-                    alias.name if alias.asname else alias.name.partition(".")[0])
-        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
-            modules.add(node.module)
-            modules.update(f"{node.module}.{alias.name}" for alias in node.names)
-    for node in ast.walk(tree):
-        chain = []
-        while isinstance(node, ast.Attribute):
-            chain.insert(0, node.attr)
-            node = node.value
-        if isinstance(node, ast.Name) and node.id in aliases and chain:
-            for end in range(1, len(chain) + 1):
-                modules.add(".".join([aliases[node.id], *chain[:end]]))
-    return modules
 
 
 # --- assembling ---------------------------------------------------------------------------------
@@ -224,6 +151,7 @@ def assemble(solution, submission, notebook_name="notebook", *, world=None):
     ['guard', 'restore', 'test']
     """
     coursework.check_nbgrader_metadata(solution, notebook_name)
+    display = set(display_cells(solution, notebook_name))
     roles = {coursework.grade_id(c): coursework.cell_role(c) for c in solution.cells
              if coursework.grade_id(c)}
     released = coursework.release_notebook(solution, notebook_name)
@@ -268,10 +196,11 @@ def assemble(solution, submission, notebook_name="notebook", *, world=None):
             add_student(gid, [], label)
         else:
             source = coursework.full_source(cell.source, where)
-            imports |= imported_modules(source)
-            steps.append(Step("instructor", source, label,
+            steps.append(Step("display" if index in display else "instructor", source, label,
                               names=tuple(sorted(bound_names(source)))))
             add_student(gid or f"cell {index}", [], label)
+    steps, skipped = _without_display(steps)
+    imports |= set().union(*(imported_modules(s.source) for s in steps if s.kind == "instructor"))
     first = next((i for i, s in enumerate(steps) if s.kind in ("student", "restore")),
                  len(steps))
     steps.insert(first, Step("guard", _guard_source(guard, imports, student_names, answers_of),
@@ -281,7 +210,23 @@ def assemble(solution, submission, notebook_name="notebook", *, world=None):
         world = World.original()  # a notebook without an id cell runs in the original world
     else:
         steps = _in_world(steps, world)
-    return Plan(tuple(_finish(steps, first, guard)), tuple(tests), world)
+    return Plan(tuple(_finish(steps, first, guard)), tuple(tests), world, skipped)
+
+
+def _without_display(steps):
+    """Drop the display-only cells no running cell needs; return ``(steps, their labels)``.
+
+    A display cell that binds a name a running cell reads (a student's cell, most likely: the
+    solution's own cells were checked by :func:`ivrkit.grading.display.display_cells`) runs.
+    """
+    keyed = [(index if step.kind == "display" else None, step.source)
+             for index, step in enumerate(steps)]
+    display = {index for index, step in enumerate(steps) if step.kind == "display"}
+    run = needed(keyed, display)
+    kept = [Step("instructor", step.source, step.label, names=step.names) if index in run
+            else step for index, step in enumerate(steps)]
+    return ([step for step in kept if step.kind != "display"],
+            tuple(step.label for step in kept if step.kind == "display"))
 
 
 def id_source(world):
