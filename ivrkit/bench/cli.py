@@ -19,6 +19,10 @@ student report's figures and the course's requirements:
 - per-student worlds: vision and control in 20 worlds of :meth:`ivrkit.World.for_student` and
   the original, and the null space's effect on the box's closest approach
   (:mod:`ivrkit.bench.worlds`; left out by ``--quick`` unless ``--only`` names it);
+- grading throughput: a class whose students each submit the nine solution notebooks, graded
+  by ``python -m ivrkit grade`` in the sandbox with ``--jobs 1`` and ``--jobs 2``: seconds per
+  student, students an hour (the course's target: 100 with ``--jobs 2``) and each notebook's
+  grading time (:mod:`ivrkit.bench.grading`; left out by ``--quick`` unless ``--only`` names it);
 - the machine: CPU, cores, load, Python and package versions.
 
 ``--quick`` (about a minute) takes fewer samples and skips the notebooks and the varying
@@ -48,19 +52,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ivrkit.bench import accuracy, options, readme, speed, worlds
+from ivrkit.bench import accuracy, grading, options, readme, speed, worlds
 from ivrkit.bench.results import BenchResult, from_json, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
 SECTIONS = ("vision", "vision_varying", "vision_sizes", "fk", "control", "render", "tick",
-            "notebooks", "joint1_moving", "black_joints", "worlds")
+            "notebooks", "joint1_moving", "black_joints", "worlds", "grading")
 
 #: The sections of the original's options 4.1 and 4.3 (:mod:`ivrkit.bench.options`), which
 #: ``--quick`` leaves out unless ``--only`` names them.
 OPTION_SECTIONS = ("joint1_moving", "black_joints")
 
 #: The sections ``--quick`` leaves out unless they are asked for by name.
-QUICK_SKIPS = ("vision_varying", "vision_sizes", "notebooks", "worlds") + OPTION_SECTIONS
+QUICK_SKIPS = ("vision_varying", "vision_sizes", "notebooks", "worlds",
+               "grading") + OPTION_SECTIONS
 
 #: Sample sizes of the two modes.
 QUICK = {"vision_seconds": 30.0, "vision_rate": 1.0, "control_seconds": 8.0,
@@ -134,6 +139,7 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
             count=sizes["worlds"], vision_seconds=sizes["worlds_vision_seconds"],
             vision_rate=sizes["worlds_vision_rate"], vision_loop=0 if quick else 2,
             progress=progress),
+        "grading": lambda: grading.measure_grading(solutions, progress=progress),
     }
     start = time.perf_counter()
     machine = machine_info()

@@ -142,6 +142,9 @@ HEADLINES = (
                         "generated worlds: closest approach, null space, median")),
     Headline("the solution notebooks, executed headless, in total", "notebooks",
              ("all notebooks, total",)),
+    Headline("grading a student's nine notebooks in the sandbox: students an hour, --jobs 1 / "
+             "--jobs 2", "grading", ("grading, students per hour, --jobs 1",
+                                     "grading, students per hour, --jobs 2")),
 )
 
 

@@ -8,6 +8,7 @@ import re
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from ivrkit import coursework
@@ -294,6 +295,7 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
         folder = Path(scratch) / (submission.resolve().parent.name or "submission")
         folder.mkdir()
         _copy_folder(submission.resolve().parent, folder)
+        started = time.perf_counter()
         try:
             outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name,
                                sandbox=walls)
@@ -301,13 +303,15 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
             return _ungraded(submission, solution_path.stem,
                              f"grading failed to run ({type(error).__name__}: {error})",
                              sandbox=walls.kind)
+        seconds = time.perf_counter() - started
     tests, notes = score(plan, outcomes, timeout=timeout,
                          limits=walls.limits if walls.kind != "none" else None)
     return NotebookGrade(str(submission), solution_path.stem, tests, notes,
                          (*world_flags, *flags(sources)), answers=manual_answers(solution),
                          option=is_option(solution), sandbox=walls.kind,
                          student_id=identity.student_id, world=plan.world.name,
-                         world_key=plan.world.key)
+                         world_key=plan.world.key, skipped=len(plan.skipped),
+                         seconds=seconds)
 
 
 def _grade_one(arguments):

@@ -76,7 +76,9 @@ def grade_from_dict(data, where="grade"):
                           option=bool(data.get("option", False)), sandbox=data["sandbox"],
                           student_id=_optional_str(data.get("student_id")),
                           world=str(data.get("world") or ""),
-                          world_key=str(data.get("world_key") or ""))
+                          world_key=str(data.get("world_key") or ""),
+                          skipped=int(data.get("skipped") or 0),
+                          seconds=float(data.get("seconds") or 0.0))
     for name, total in (("score", grade.score), ("max_score", grade.max_score)):
         if not math.isclose(data[name], total, abs_tol=1e-9):
             raise ValueError(f"{where}: {name} {data[name]!r} is not the sum of its tests' "

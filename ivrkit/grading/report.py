@@ -30,7 +30,9 @@ class NotebookGrade:
     user, with all that user can reach; see :mod:`ivrkit.grading.sandbox`).
     ``student_id`` is the id the grader found (:mod:`ivrkit.grading.identity`), None when
     none; ``world`` and ``world_key`` the name and key of the :class:`ivrkit.World` its
-    tests ran in (empty when it was not graded).
+    tests ran in (empty when it was not graded). ``skipped`` counts the solution's
+    display-only cells the grader left out (:mod:`ivrkit.grading.display`), ``seconds`` the
+    wall-clock time its kernels took (0 when it was not run).
     """
 
     submission: str
@@ -45,6 +47,8 @@ class NotebookGrade:
     student_id: str | None = None
     world: str = ""
     world_key: str = ""
+    skipped: int = 0
+    seconds: float = 0.0
 
     @property
     def student(self):
@@ -96,7 +100,8 @@ class NotebookGrade:
                 "total": self.total, "total_max": self.total_max, "option": self.option,
                 "notes": list(self.notes), "flags": list(self.flags), "sandbox": self.sandbox,
                 "student_id": self.student_id, "world": self.world,
-                "world_key": self.world_key}
+                "world_key": self.world_key, "skipped": self.skipped,
+                "seconds": self.seconds}
 
     def __repr__(self):
         return (f"NotebookGrade({self.submission!r}, {self.notebook!r}, "
@@ -264,6 +269,10 @@ def feedback_text(grade):
         lines.append("")
     lines += ["Tests include hidden ones you did not see; each test cell's points are earned "
               "when all of its checks pass.", ""]
+    if grade.skipped:
+        lines += [f"For grading, {grade.skipped} cells of the notebook's own that only draw "
+                  f"figures or run demos were not run (the tests call your functions on fresh "
+                  f"inputs instead); every cell of yours ran.", ""]
     return "\n".join(lines)
 
 
