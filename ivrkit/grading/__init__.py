@@ -54,12 +54,19 @@ How a submission is kept from earning points it did not earn
    any instructor name, and before every test the world's key and name are checked against
    the grader's own :class:`ivrkit.World`. Saved outputs that show another world are flagged.
 
+9. The solution's display-only cells (``metadata.ivrkit.display_only``: a figure, a long demo)
+   are not run (:mod:`ivrkit.grading.display`): only an instructor's cell can be marked, the
+   plan refuses a marked cell whose names a later cell reads, and runs it after all for a
+   submission whose own cells need it. Students' cells always run; the marks come from the
+   tests, which call the student's functions on fresh inputs.
+
 Modules, in the order a grade is made:
 
 - :mod:`ivrkit.grading.grade` — the command: match each submission to its solution, grade it,
   write the gradebook (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
 - :mod:`ivrkit.grading.identity` — whose submission it is, so which world it is graded in;
-- :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`);
+- :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`), reading them with
+  :mod:`ivrkit.grading.names` and leaving out :mod:`ivrkit.grading.display`'s display cells;
 - :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
 - :mod:`ivrkit.grading.sandbox` — the kernel's walls and limits (bubblewrap, control groups);
 - :mod:`ivrkit.grading.report` — the gradebook and the feedback files;
