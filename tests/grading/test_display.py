@@ -1,6 +1,7 @@
 """Display-only cells: marked in the solutions, checked when the plan is made, left out when
 grading, and run after all when a student's cell needs what they bind."""
 
+import ast
 from pathlib import Path
 
 import nbformat
@@ -58,6 +59,32 @@ def test_each_solutions_display_cells_bind_nothing_a_later_cell_reads(path):
         assert cell.get("outputs") is not None  # outputs kept: nbval still checks them
     plan = assemble(solution, solution, path.name)
     assert len(plan.skipped) == len(marked), (plan.skipped, marked)
+
+
+@pytest.mark.parametrize("path", SOLUTIONS, ids=lambda path: path.stem)
+def test_each_solutions_display_cells_change_nothing_later_cells_read(path):
+    """What a display cell reads and a later running cell reads too could be changed in place
+    (``sim.step()``); in the solutions it is only ever a module, a builtin, the frozen world or
+    a function, which the cell calls but cannot change."""
+    import builtins
+
+    solution = coursework.read_notebook(path)
+    marked = set(display_cells(solution, path.name))
+    code = [(index, coursework.full_source(cell.source)) for index, cell in
+            enumerate(solution.cells) if cell.cell_type == "code"]
+    modules = {alias.asname or alias.name.partition(".")[0]
+               for _, source in code for node in ast.walk(ast.parse(source))
+               if isinstance(node, (ast.Import, ast.ImportFrom)) for alias in node.names}
+    functions = {node.name for _, source in code for node in ast.walk(ast.parse(source))
+                 if isinstance(node, ast.FunctionDef)}
+    unchangeable = modules | functions | set(dir(builtins)) | {"world", "STUDENT_ID"}
+    for index in sorted(marked):
+        reads = read_names(solution.cells[index].source)
+        later = set().union(*(read_names(source) for other, source in code
+                              if other > index and other not in marked))
+        assert not (reads & later) - unchangeable, (
+            f"{path.name}, cell {index}: display-only, but a later cell that runs reads "
+            f"{sorted((reads & later) - unchangeable)}, which it may change in place")
 
 
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda path: path.stem)
