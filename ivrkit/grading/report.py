@@ -270,9 +270,9 @@ def feedback_text(grade):
     lines += ["Tests include hidden ones you did not see; each test cell's points are earned "
               "when all of its checks pass.", ""]
     if grade.skipped:
-        lines += [f"For grading, {grade.skipped} cells of the notebook's own that only draw "
+        lines += [f"For grading, {grade.skipped} of the notebook's own cells that only draw "
                   f"figures or run demos were not run (the tests call your functions on fresh "
-                  f"inputs instead); every cell of yours ran.", ""]
+                  f"inputs instead); your own cells are never left out.", ""]
     return "\n".join(lines)
 
 

@@ -160,7 +160,7 @@ def test_a_display_cell_is_not_run_when_grading(tmp_path):
     grade = _grade(tmp_path, toy(), toy())
     assert (grade.score, grade.max_score, grade.skipped) == (1, 1, 1), (grade.tests, grade.notes)
     from ivrkit.grading.report import feedback_text
-    assert "1 cells of the notebook's own that only draw" in feedback_text(grade)
+    assert "1 of the notebook's own cells that only draw" in feedback_text(grade)
 
 
 def test_a_display_cell_a_students_cell_needs_runs(tmp_path):
