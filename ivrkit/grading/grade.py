@@ -3,11 +3,13 @@
 How the grade of one submission is kept honest is told in :mod:`ivrkit.grading`.
 """
 
+import functools
 import os
 import re
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from ivrkit import coursework
@@ -269,17 +271,23 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
     walls = Sandbox(kind, limits or Limits(),
                     hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
     identity = identify(submission, notebook, name)
-    world = coursework.student_world(None)
+    world = _student_world(None, None)
     if has_id_cell(solution):  # only then do the notebook's world and the student's id matter
         try:
-            world = coursework.student_world(identity.student_id,
-                                             course=grading_course(solution))
+            world = _student_world(identity.student_id, grading_course(solution))
         except ValueError as error:  # a course name that is not one: the instructor's to fix
             return _ungraded(submission, name, f"no world to grade in: {error}", sandbox=kind)
     else:
         identity = Identity(identity.student_id, identity.source, identity.found)
     return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
                            walls, identity, world)
+
+
+@functools.lru_cache(maxsize=64)
+def _student_world(student_id, course):
+    """The student's world, made once per grading process for all their notebooks (a World is
+    frozen: sharing it changes nothing)."""
+    return coursework.student_world(student_id, course=course)
 
 
 def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
@@ -294,6 +302,7 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
         folder = Path(scratch) / (submission.resolve().parent.name or "submission")
         folder.mkdir()
         _copy_folder(submission.resolve().parent, folder)
+        started = time.perf_counter()
         try:
             outcomes = execute(plan, folder, timeout=timeout, kernel_name=kernel_name,
                                sandbox=walls)
@@ -301,13 +310,15 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
             return _ungraded(submission, solution_path.stem,
                              f"grading failed to run ({type(error).__name__}: {error})",
                              sandbox=walls.kind)
+        seconds = time.perf_counter() - started
     tests, notes = score(plan, outcomes, timeout=timeout,
                          limits=walls.limits if walls.kind != "none" else None)
     return NotebookGrade(str(submission), solution_path.stem, tests, notes,
                          (*world_flags, *flags(sources)), answers=manual_answers(solution),
                          option=is_option(solution), sandbox=walls.kind,
                          student_id=identity.student_id, world=plan.world.name,
-                         world_key=plan.world.key)
+                         world_key=plan.world.key, skipped=len(plan.skipped),
+                         seconds=seconds)
 
 
 def _grade_one(arguments):
