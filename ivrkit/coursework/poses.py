@@ -1,21 +1,33 @@
-"""Hard arm poses for the tests of notebooks 02 and 03: the sphere centres of given joint angles,
-and the joint angles that hide the red sphere behind the green one in a camera.
+"""Hard arm poses for the tests of notebooks 02, 03 and 09: the sphere centres of given joint
+angles, the joint angles that hide the red sphere behind the green one in a camera, and which
+spheres a render shows clear.
 
 The tests draw their own seeded random poses and judge a student's function against the
 simulator's truth. Random joint angles rarely hide a sphere wholly, so :func:`hiding_q4` finds
 such a pose from the geometry (the camera model and the arm's chain, never the renderer);
-:func:`ivrkit.coursework.scenes.seen_fraction` then measures how much of a sphere a render shows.
+:func:`ivrkit.coursework.scenes.seen_fraction` then measures how much of a sphere a render shows,
+and :func:`sphere_discs` which spheres a test may ask to be found on their own.
 
 >>> spheres = arm_spheres([0.0, 0.0, 0.0])
 >>> {colour: p.tolist() for colour, p in spheres.items()}
 {'yellow': [0.0, 0.0, 0.0], 'blue': [0.0, 0.0, 2.5], 'green': [0.0, 0.0, 6.0], 'red': [0.0, 0.0, 9.0]}
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ivrkit import geometry
-from ivrkit.checks import check_array
+from ivrkit.checks import check_array, check_number
+from ivrkit.coursework.scenes import disc_radius
 from ivrkit.vision import arm_points
+
+#: A sphere's disc counts as clear if it is at least this far from the other spheres' discs,
+#: pixels ...
+CLEAR_GAP = 2.0
+#: ... and the orange target and box hide at most this fraction of it (a sphere mostly behind
+#: the box cannot be found to a pixel: what shows of it is a sliver of arc).
+MAX_ORANGE = 0.25
 
 
 def arm_spheres(q, *, noise=0.0, rng=None):
@@ -85,3 +97,81 @@ def hiding_q4(q2, q3, camera, *, steps=1001):
         ray = (green - position) / np.linalg.norm(green - position)
         misalignment.append(np.arccos(np.clip(ray @ (red - green) / geometry.LINK_LENGTHS[2], -1, 1)))
     return float(candidates[int(np.argmin(misalignment))])
+
+
+@dataclass(frozen=True)
+class SphereDisc:
+    """Where a sphere is in one image, from the simulator (for tests only, never for vision).
+
+    Attributes
+    ----------
+    uv : (2,) float, pixels
+        Its centre's projection.
+    radius : float, pixels
+        Its disc's radius (:func:`ivrkit.coursework.scenes.disc_radius`).
+    orange : float
+        The fraction of its disc that the target and the box hide (0-1).
+    clear : bool
+        Its disc is :data:`CLEAR_GAP` from the other spheres' and at most :data:`MAX_ORANGE`
+        of it is hidden by orange: a method can be asked to find it on its own, to a pixel.
+    """
+
+    uv: np.ndarray
+    radius: float
+    orange: float
+    clear: bool
+
+    def __repr__(self):
+        return (f"SphereDisc(uv={np.round(self.uv, 1).tolist()}, radius={self.radius:.1f}, "
+                f"orange={self.orange:.2f}, clear={self.clear})")
+
+
+def sphere_discs(truth, cameras, masks, *, max_orange=MAX_ORANGE):
+    """Each sphere's disc in each camera, and whether it is clear of the others and of orange.
+
+    Parameters
+    ----------
+    truth : ivrkit.Truth
+        ``sim.truth()``.
+    cameras : (Camera, Camera)
+        ``sim.cameras``.
+    masks : tuple of two dicts str -> (H, W) bool
+        ``sim.segmentation()`` of the same instant: its ``"target"`` and ``"box"`` masks.
+    max_orange : float, 0-1
+        The largest fraction of a clear disc that the target and box may hide.
+
+    Returns
+    -------
+    tuple of two dicts str -> SphereDisc
+        Per camera, keyed by sphere colour.
+
+    Raises
+    ------
+    ValueError
+        If ``masks`` is not one dict per camera, or ``max_orange`` is outside [0, 1].
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=800, robot="black") as sim:
+    ...     sim.set_joints([0.0, 0.5, -0.4, 0.9])
+    ...     discs = sphere_discs(sim.truth(), sim.cameras, sim.segmentation())
+    >>> [all(d.clear for d in camera.values()) for camera in discs]    # the original world
+    [True, True]
+    """
+    max_orange = check_number("max_orange", max_orange, low=0.0, high=1.0)
+    if len(masks) != len(cameras):
+        raise ValueError(f"masks must hold one dict per camera ({len(cameras)}), got {len(masks)}")
+    result = []
+    for camera, mask in zip(cameras, masks):
+        where = {colour: (camera.project(p), float(disc_radius(p, camera, geometry.SPHERE_RADII[colour])))
+                 for colour, p in truth.spheres.items()}
+        orange = mask["target"] | mask["box"]
+        rows, cols = np.nonzero(orange)
+        discs = {}
+        for colour, (uv, radius) in where.items():
+            apart = all(np.linalg.norm(uv - uv2) > radius + r2 + CLEAR_GAP
+                        for c2, (uv2, r2) in where.items() if c2 != colour)
+            hidden = np.count_nonzero(np.hypot(cols - uv[0], rows - uv[1]) <= radius)
+            fraction = min(hidden / (np.pi * radius ** 2), 1.0)
+            discs[colour] = SphereDisc(uv, radius, fraction, bool(apart and fraction <= max_orange))
+        result.append(discs)
+    return tuple(result)
