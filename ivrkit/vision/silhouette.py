@@ -56,6 +56,8 @@ MIN_ROUND = 0.4
 #: A disc needs at least this much of its inside to be the dark arm (0-1): the orange target
 #: or box may hide part of a sphere, but a link's band across the target is no disc.
 MIN_DARK = 0.5
+#: ... and, once fitted, at least this much of it the arm or the orange in front of it (0-1).
+MIN_SOLID = 0.9
 
 #: Away from a disc's centre the silhouette's distance transform must drop: at half a radius
 #: and at one radius (keys) to at most these fractions of the peak (values), and at one radius
@@ -195,6 +197,10 @@ def _find(image):
         discs.append((float(col), float(row), float(radius)))
     found = [_refine_disc(outline, np.array([c, r]), rc) for c, r, rc in discs]
     found = np.array([disc for disc in found if disc is not None]).reshape(-1, 3)
+    # A fit to a short arc beside orange may run off (a link's two edges make a wide circle):
+    # the fitted disc, too, must be the arm, or orange in front of it.
+    solid = _dark_inside(roi | coloured, found[:, 0], found[:, 1], found[:, 2])
+    found = found[(solid >= MIN_SOLID) & (_dark_inside(roi, found[:, 0], found[:, 1], found[:, 2]) >= MIN_DARK)]
     found[:, :2] += (u0 - 1, v0 - 1)
     return found[np.argsort(-found[:, 2], kind="stable")]
 

@@ -1,0 +1,76 @@
+"""Option 4.3 in every student's world: the orange box and target pass in front of the spheres.
+
+Each student's world has a box and target path of its own, so at notebook 09's configurations
+the box may stand in front of a sphere in one camera. What the notebook's tests ask of a method
+(:func:`ivrkit.coursework.poses.sphere_discs`: a sphere clear of the others and at most a
+quarter behind orange is found to a pixel; both cameras showing it clear, it is located to
+5 cm) must hold for the kit's reference in every world. Real renders, judged against the
+simulator's truth and segmentation.
+"""
+
+import numpy as np
+import pytest
+
+import ivrkit
+from ivrkit import geometry, vision
+from ivrkit.coursework.poses import sphere_discs
+from ivrkit.world import World
+
+# Worlds where the box hides part of a sphere at these configurations (s9000004, s9000006,
+# s9000008), others, and the original.
+WORLDS = ("s9000001", "s9000002", "s9000003", "s9000004", "s9000005", "s9000006", "s9000007",
+          "s9000008", "s9000009", "s7654321", "s1234567", None)
+# Notebook 09's visible configurations, at t = 0 and a few seconds on (the box moves).
+CONFIGURATIONS = ([0.0, 0.5, -0.4, 0.9], [0.0, -0.9, 0.3, -1.2], [0.0, 0.31, 0.19, -0.79],
+                  [0.0, -0.71, -0.19, 0.17])
+TIMES = (0.0, 3.0)
+
+
+def _scenes(student):
+    world = World.original() if student is None else World.for_student(student, course="ivr")
+    with ivrkit.Sim(world=world, image_size=800, robot="black") as sim:
+        for q in CONFIGURATIONS:
+            for t in TIMES:
+                sim.set_joints(q)
+                sim.step(t - sim.t if t > sim.t else 0.0)
+                truth = sim.truth()
+                yield q, truth, sim.render(), sim.cameras, sphere_discs(truth, sim.cameras, sim.segmentation())
+
+
+# Still short (measured on this branch): a sphere the box or target touches or partly hides
+# is missed by the kit's find_black_spheres in these worlds' scenes.
+_SHORT = {"s9000007": "red 14% behind orange at q = [0, -0.71, -0.19, 0.17], t = 3 s, camera 1",
+          "s9000009": "green touching the box (2% behind) at q = [0, 0.5, -0.4, 0.9], camera 2"}
+
+
+@pytest.mark.parametrize("student", [pytest.param(s, marks=pytest.mark.xfail(reason=_SHORT[s], strict=True))
+                                     if s in _SHORT else s for s in WORLDS])
+def test_every_clear_sphere_is_found_and_located_in_every_world(student):
+    partly_hidden = 0
+    for q, truth, images, cameras, where in _scenes(student):
+        for k, image in enumerate(images):
+            discs = vision.find_black_spheres(image)
+            assert len(discs) <= 4, f"world {student}, q = {q}, camera {k + 1}: {len(discs)} discs"
+            for disc in discs:
+                assert any(np.linalg.norm(disc[:2] - d.uv) < d.radius for d in where[k].values()), \
+                    f"world {student}, q = {q}, camera {k + 1}: the disc {np.round(disc, 1)} lies on no sphere"
+            for colour, d in where[k].items():
+                if not d.clear:
+                    continue
+                error = np.linalg.norm(discs[:, :2] - d.uv, axis=1)
+                nearest = discs[np.argmin(error)] if len(discs) else None
+                assert len(discs) and error.min() < 1.0 and abs(nearest[2] - d.radius) < 1.0, (
+                    f"world {student}, t = {truth.t:.1f}, q = {q}, camera {k + 1}: {colour} is "
+                    f"{np.round([*d.uv, d.radius], 1)} ({d.orange:.0%} behind orange), found "
+                    f"{None if nearest is None else np.round(nearest, 1)}; expected within 1 px")
+                partly_hidden += d.orange > 0.05
+        located = vision.locate_black_spheres(images, cameras)
+        for colour in geometry.SPHERE_COLOURS:
+            clear = all(where[k][colour].clear for k in (0, 1))
+            if located[colour] is None:
+                assert not clear, f"world {student}, q = {q}: {colour} clear in both cameras, not located"
+                continue
+            error, limit = np.linalg.norm(located[colour] - truth.spheres[colour]), 0.05 if clear else 0.15
+            assert error <= limit, f"world {student}, q = {q}: {colour} {error:.3f} m off, expected <= {limit} m"
+    if student in ("s9000004", "s9000006", "s9000008"):
+        assert partly_hidden, f"world {student}: expected a clear sphere partly behind the box here"
