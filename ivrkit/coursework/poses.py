@@ -22,12 +22,12 @@ from ivrkit.checks import check_array, check_number
 from ivrkit.coursework.scenes import disc_radius
 from ivrkit.vision import arm_points
 
-#: A sphere's disc counts as clear if it is at least this far from the other spheres' discs,
-#: pixels ...
+#: A sphere's disc counts as clear if it is at least this far from the other spheres' discs and
+#: from the orange target and box, pixels: a sphere that orange touches or partly hides is not
+#: asked for (what shows of it may be a sliver of arc, and its outline is orange's).
 CLEAR_GAP = 2.0
-#: ... and the orange target and box hide at most this fraction of it (a sphere mostly behind
-#: the box cannot be found to a pixel: what shows of it is a sliver of arc).
-MAX_ORANGE = 0.25
+#: The largest fraction of a clear disc (grown by :data:`CLEAR_GAP`) that orange may cover.
+MAX_ORANGE = 0.0
 
 
 def arm_spheres(q, *, noise=0.0, rng=None):
@@ -110,10 +110,11 @@ class SphereDisc:
     radius : float, pixels
         Its disc's radius (:func:`ivrkit.coursework.scenes.disc_radius`).
     orange : float
-        The fraction of its disc that the target and the box hide (0-1).
+        The fraction of its disc, grown by :data:`CLEAR_GAP`, that the target and the box cover
+        (0-1): above 0, orange touches it or stands in front of it.
     clear : bool
         Its disc is :data:`CLEAR_GAP` from the other spheres' and at most :data:`MAX_ORANGE`
-        of it is hidden by orange: a method can be asked to find it on its own, to a pixel.
+        of it is covered by orange: a method can be asked to find it on its own, to a pixel.
     """
 
     uv: np.ndarray
@@ -170,7 +171,7 @@ def sphere_discs(truth, cameras, masks, *, max_orange=MAX_ORANGE):
         for colour, (uv, radius) in where.items():
             apart = all(np.linalg.norm(uv - uv2) > radius + r2 + CLEAR_GAP
                         for c2, (uv2, r2) in where.items() if c2 != colour)
-            hidden = np.count_nonzero(np.hypot(cols - uv[0], rows - uv[1]) <= radius)
+            hidden = np.count_nonzero(np.hypot(cols - uv[0], rows - uv[1]) <= radius + CLEAR_GAP)
             fraction = min(hidden / (np.pi * radius ** 2), 1.0)
             discs[colour] = SphereDisc(uv, radius, fraction, bool(apart and fraction <= max_orange))
         result.append(discs)

@@ -53,12 +53,6 @@ from ivrkit.vision.detection import fit_circle
 #: A disc needs at least this much of the circle 1.5 px outside it to be background (0–1).
 MIN_ROUND = 0.4
 
-#: A disc needs at least this much of its inside to be the dark arm (0-1): the orange target
-#: or box may hide part of a sphere, but a link's band across the target is no disc.
-MIN_DARK = 0.5
-#: ... and, once fitted, at least this much of it the arm or the orange in front of it (0-1).
-MIN_SOLID = 0.9
-
 #: Away from a disc's centre the silhouette's distance transform must drop: at half a radius
 #: and at one radius (keys) to at most these fractions of the peak (values), and at one radius
 #: by at least MIN_DROP pixels. A disc falls to 0.87 and then to its links' half-width (at most
@@ -173,19 +167,14 @@ def _find(image):
     roi = cv2.copyMakeBorder(_dark(hsv), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     coloured = cv2.inRange(hsv, (0, MIN_SATURATION, 0), (180, 255, 255))
     coloured = cv2.copyMakeBorder(coloured, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-    # The orange target and box may stand in front of a sphere: where they touch the arm, its
-    # edge is theirs, not the arm's. So the distance is to the nearest background pixel
-    # (neither dark nor coloured), and a disc's centre must be dark and most of it the arm.
-    distance = cv2.distanceTransform(roi | coloured, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    distance = cv2.distanceTransform(roi, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     smallest = max(MIN_RADIUS * image_scale(image.shape), 2.0)
-    peaks = ((distance >= smallest) & (distance >= cv2.dilate(distance, np.ones((3, 3))))
-             & (roi > 0))
+    peaks = (distance >= smallest) & (distance >= cv2.dilate(distance, np.ones((3, 3))))
     rows, cols = np.nonzero(peaks)
     radii = distance[rows, cols]
     order = np.argsort(-radii, kind="stable")
     rows, cols, radii = rows[order], cols[order], radii[order]
     keep = _roundness(roi, cols, rows, radii) >= MIN_ROUND
-    keep &= _dark_inside(roi, cols, rows, radii) >= MIN_DARK
     for reach, most in MAX_SHOULDERS.items():
         keep &= _shoulder(distance, cols, rows, radii, reach) <= most * radii
     keep &= _shoulder(distance, cols, rows, radii, 1.0) <= radii - MIN_DROP
@@ -197,10 +186,6 @@ def _find(image):
         discs.append((float(col), float(row), float(radius)))
     found = [_refine_disc(outline, np.array([c, r]), rc) for c, r, rc in discs]
     found = np.array([disc for disc in found if disc is not None]).reshape(-1, 3)
-    # A fit to a short arc beside orange may run off (a link's two edges make a wide circle):
-    # the fitted disc, too, must be the arm, or orange in front of it.
-    solid = _dark_inside(roi | coloured, found[:, 0], found[:, 1], found[:, 2])
-    found = found[(solid >= MIN_SOLID) & (_dark_inside(roi, found[:, 0], found[:, 1], found[:, 2]) >= MIN_DARK)]
     found[:, :2] += (u0 - 1, v0 - 1)
     return found[np.argsort(-found[:, 2], kind="stable")]
 
@@ -216,19 +201,6 @@ def _roundness(mask, cols, rows, radii):
     dark = np.zeros(uu.shape, bool)
     dark[inside] = mask[vv[inside], uu[inside]] > 0
     return 1.0 - dark.mean(axis=1)
-
-
-def _dark_inside(mask, cols, rows, radii):
-    """Fraction of each candidate's disc (its centre and circles at 1/4, 1/2 and 3/4 of its
-    radius) that is the dark arm."""
-    if len(cols) == 0:
-        return np.zeros(0)
-    reach = radii[:, None, None] * np.array([0.25, 0.5, 0.75])[:, None]
-    uu = np.rint(cols[:, None, None] + reach * np.cos(_ANGLES)).astype(int).reshape(len(cols), -1)
-    vv = np.rint(rows[:, None, None] + reach * np.sin(_ANGLES)).astype(int).reshape(len(cols), -1)
-    uu = np.clip(uu, 0, mask.shape[1] - 1)
-    vv = np.clip(vv, 0, mask.shape[0] - 1)
-    return (mask[vv, uu] > 0).mean(axis=1)
 
 
 def _shoulder(distance, cols, rows, radii, reach):
