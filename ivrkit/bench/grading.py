@@ -33,11 +33,10 @@ from ivrkit.progress import progress_bar
 #: The course's target with ``--jobs 2``: students graded an hour.
 STUDENTS_PER_HOUR = 100.0
 
-#: The student ids of the benchmark's class; each gets a world of its own. They are ids whose
-#: worlds the solutions pass in full (measured): in some worlds a solution loses marks (06's
-#: controller in s9000002, s9000004 and s9000006; 09's black-joint vision in s9000004, s9000006
-#: and s9000008), which is the solutions' to fix, not the grader's speed to measure.
-STUDENT_IDS = ("s9000001", "s9000003", "s9000005", "s9000007")
+#: The student ids of the benchmark's class; each gets a world of its own. Among them the worlds
+#: where the solutions once lost marks (06's loop and velocity tests, 09's spheres behind the box:
+#: tests that claimed what did not hold there), so the bench checks they keep full marks.
+STUDENT_IDS = ("s9000002", "s9000004", "s9000006", "s9000008")
 
 
 def measure_grading(solutions="solutions", *, names=None, students=((1, 2), (2, 4)),

@@ -20,7 +20,7 @@ import numpy as np
 from ivrkit import geometry
 from ivrkit.checks import check_array, check_number
 from ivrkit.coursework.scenes import disc_radius
-from ivrkit.vision import arm_points
+from ivrkit.vision import PARENTS, arm_points
 
 #: A sphere's disc counts as clear if it is at least this far from the other spheres' discs and
 #: from the orange target and box, pixels: a sphere that orange touches or partly hides is not
@@ -176,3 +176,32 @@ def sphere_discs(truth, cameras, masks, *, max_orange=MAX_ORANGE):
             discs[colour] = SphereDisc(uv, radius, fraction, bool(apart and fraction <= max_orange))
         result.append(discs)
     return tuple(result)
+
+
+def fair_to_locate(discs, colour):
+    """Whether a test may judge where a method locates ``colour``'s sphere in 3-D.
+
+    Not if the target or box touches it in either camera; and where it is not clear in both
+    cameras (the chain then places it from its parent, along one camera's ray), not if they
+    touch its parent either: an error there is orange's, not the method's.
+
+    Parameters
+    ----------
+    discs : tuple of two dicts str -> SphereDisc
+        :func:`sphere_discs` of the scene.
+    colour : str
+        A sphere colour.
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=800, robot="black") as sim:
+    ...     sim.set_joints([0.0, 0.5, -0.4, 0.9])
+    ...     discs = sphere_discs(sim.truth(), sim.cameras, sim.segmentation())
+    >>> [fair_to_locate(discs, colour) for colour in ("yellow", "blue", "green", "red")]
+    [True, True, True, True]
+    """
+    def touched(name):
+        return any(camera[name].orange > 0 for camera in discs)
+
+    if touched(colour):
+        return False
+    return all(camera[colour].clear for camera in discs) or not touched(PARENTS[colour][0])

@@ -4,7 +4,7 @@ Each student's world has a box and target path of its own, so at notebook 09's c
 the box may stand in front of a sphere in one camera. What the notebook's tests ask of a method
 (:func:`ivrkit.coursework.poses.sphere_discs`: a sphere clear of the others and of orange is
 found to a pixel; both cameras showing it clear, it is located to 5 cm; a sphere the target or
-box touches is not judged) must hold for the kit's reference in every world, and still judge
+box touches (or, placed by the chain, whose parent it touches) is not judged) must hold for the kit's reference in every world, and still judge
 most spheres. Real renders, judged against the
 simulator's truth and segmentation.
 """
@@ -14,7 +14,7 @@ import pytest
 
 import ivrkit
 from ivrkit import geometry, vision
-from ivrkit.coursework.poses import sphere_discs
+from ivrkit.coursework.poses import fair_to_locate, sphere_discs
 from ivrkit.world import World
 
 # Worlds where the box hides part of a sphere at these configurations (s9000004, s9000006,
@@ -61,7 +61,7 @@ def test_every_clear_sphere_is_found_and_located_in_every_world(student):
                     f"{None if nearest is None else np.round(nearest, 1)}; expected within 1 px")
         located = vision.locate_black_spheres(images, cameras)
         for colour in geometry.SPHERE_COLOURS:
-            if any(where[k][colour].orange > 0 for k in (0, 1)):
+            if not fair_to_locate(where, colour):
                 continue
             clear = all(where[k][colour].clear for k in (0, 1))
             if located[colour] is None:
