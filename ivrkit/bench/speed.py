@@ -42,6 +42,11 @@ TICK_COST_LIMIT = 1.5     # at most 1.5x two bare pybullet renders
 REAL_TIME_LIMIT = 2.0     # at least 2x faster than real time
 LOOP_REAL_TIME_LIMIT = 3.0  # issue 16: render and vision together, at least 3x (two cores)
 
+#: Ticks each side runs in a row before the other takes its turn: a control loop's ticks follow
+#: one another, and a worker left idle between single ticks wakes cold (interleaved tick by tick,
+#: the tick at once measured 39 ms against 28 ms in a row on the same quiet machine).
+TICK_BLOCK = 10
+
 
 def measure_render(sizes=(200, 400, 800), *, repeats=10, progress=False):
     """Time ``Sim.render()`` at several image sizes.
@@ -78,8 +83,9 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     """Time vision ticks, the cameras drawn at once and in turn, against bare pybullet renders.
 
     Two Sims run the same commands, one with ``parallel_render=True`` (camera 2 drawn in the
-    render worker while camera 1 is drawn here), one with ``parallel_render=False``. Each tick
-    commands the sinusoidal joints, then times, interleaved: (a) the first Sim's whole vision
+    render worker while camera 1 is drawn here), one with ``parallel_render=False``. They take
+    turns, :data:`TICK_BLOCK` ticks at a time (as a control loop runs them, one after another),
+    and each tick commands the sinusoidal joints, then times: (a) the first Sim's whole vision
     tick, ``step(interval)`` then :func:`ivrkit.vision.look` (both cameras drawn, and each image's
     share of vision done, at once), then its ``render()`` again alone; (b) the second Sim's
     ``step(interval)``, ``render()`` and :func:`ivrkit.vision.observe`, in turn; (c) two bare
@@ -123,41 +129,49 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         look(sim)  # the worker imports the vision it is to apply
         serial.render()
         bare.render()
-        for _ in progress_bar(range(ticks), enabled=progress, description="vision ticks"):
-            for world in (sim, serial):
-                world.command(trajectories.sinusoidal_joints(world.t))
-            start, start_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
-            sim.step(interval)
-            stepped, stepped_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
-            images, seen = look(sim, previous=previous)
-            looked, looked_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
-            again = sim.render()  # the same pose again: the step and the renders alone
-            on["ms"].append((stepped - start + time.perf_counter() - looked) * 1000)
-            on["render cpu"].append((stepped_cpu - start_cpu + np.array(_cpu_seconds(sim))
-                                     - looked_cpu) * 1000)
-            on["loop"].append((looked - start) * 1000)
-            on["cpu"].append((looked_cpu - start_cpu) * 1000)
-
-            start = time.perf_counter()
-            serial.step(interval)
-            serial_images = serial.render()
-            rendered = time.perf_counter()
-            serial_seen = observe(serial_images, serial.cameras, previous=previous)
-            off["ms"].append((rendered - start) * 1000)
-            off["vision"].append((time.perf_counter() - rendered) * 1000)
-            off["loop"].append((time.perf_counter() - start) * 1000)
-            if not all(np.array_equal(a, b) and np.array_equal(a, c)
-                       for a, b, c in zip(images, serial_images, again)):
-                raise RuntimeError(f"the cameras drawn at once differ from those drawn in turn "
-                                   f"at t={sim.t:g} s")
-            if not _same_observation(seen, serial_seen):
-                raise RuntimeError(f"vision of the views at once (vision.look) differs from in "
-                                   f"turn at t={sim.t:g} s: {seen!r} vs {serial_seen!r}")
-            bare.set_joints(sim.truth().joints)
-            start = time.perf_counter()
-            bare.render()
-            bare_ms.append((time.perf_counter() - start) * 1000)
-            previous = seen.joints
+        serial_previous = None
+        for first in progress_bar(range(0, ticks, TICK_BLOCK), enabled=progress,
+                                  description="vision ticks"):
+            count = min(TICK_BLOCK, ticks - first)
+            done = []  # this block's ticks at once: (images, the same pose drawn again, seen)
+            for _ in range(count):
+                sim.command(trajectories.sinusoidal_joints(sim.t))
+                start, start_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+                sim.step(interval)
+                stepped, stepped_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+                images, seen = look(sim, previous=previous)
+                looked, looked_cpu = time.perf_counter(), np.array(_cpu_seconds(sim))
+                again = sim.render()  # the same pose again: the step and the renders alone
+                on["ms"].append((stepped - start + time.perf_counter() - looked) * 1000)
+                on["render cpu"].append((stepped_cpu - start_cpu + np.array(_cpu_seconds(sim))
+                                         - looked_cpu) * 1000)
+                on["loop"].append((looked - start) * 1000)
+                on["cpu"].append((looked_cpu - start_cpu) * 1000)
+                done.append((images, again, seen, sim.truth().joints, sim.t))
+                previous = seen.joints
+            for images, again, seen, _, t in done:
+                serial.command(trajectories.sinusoidal_joints(serial.t))
+                start = time.perf_counter()
+                serial.step(interval)
+                serial_images = serial.render()
+                rendered = time.perf_counter()
+                serial_seen = observe(serial_images, serial.cameras, previous=serial_previous)
+                off["ms"].append((rendered - start) * 1000)
+                off["vision"].append((time.perf_counter() - rendered) * 1000)
+                off["loop"].append((time.perf_counter() - start) * 1000)
+                serial_previous = serial_seen.joints
+                if not all(np.array_equal(a, b) and np.array_equal(a, c)
+                           for a, b, c in zip(images, serial_images, again)):
+                    raise RuntimeError(f"the cameras drawn at once differ from those drawn in "
+                                       f"turn at t={t:g} s")
+                if not _same_observation(seen, serial_seen):
+                    raise RuntimeError(f"vision of the views at once (vision.look) differs from "
+                                       f"in turn at t={t:g} s: {seen!r} vs {serial_seen!r}")
+            for *_, joints, _ in done:
+                bare.set_joints(joints)
+                start = time.perf_counter()
+                bare.render()
+                bare_ms.append((time.perf_counter() - start) * 1000)
     tick_ms, serial_ms, bare_ms = np.array(on["ms"]), np.array(off["ms"]), np.array(bare_ms)
     loop_ms, serial_loop_ms = np.array(on["loop"]), np.array(off["loop"])
     vision_ms, size = np.array(off["vision"]), f"{image_size} px"
@@ -174,9 +188,10 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
         _timing_row(f"vision tick: step({interval:g}) + render() of both cameras, {size}", tick_ms,
                     note=f"parallel_render=True, median of {ticks}"),
         _timing_row(f"vision tick, cameras drawn in turn (parallel_render=False), {size}",
-                    serial_ms, note="same run, interleaved"),
+                    serial_ms, note=f"same run, taking turns {TICK_BLOCK} ticks at a time"),
         _timing_row(f"bare pybullet: 2 renders of the robot URDF alone, {size}", bare_ms,
-                    note="same run, interleaved, one after the other"),
+                    note=f"same run, taking turns {TICK_BLOCK} ticks at a time; one after the "
+                         "other"),
         Row("vision tick / bare renders", float(np.median(tick_ms / bare_ms)), "x",
             limit=TICK_COST_LIMIT, note="median of per-tick ratios"),
         Row("real-time factor of a vision tick", factor(tick_ms), "x", limit=REAL_TIME_LIMIT,
@@ -215,7 +230,7 @@ def measure_tick(*, ticks=30, image_size=800, interval=0.1, progress=False):
     rows += [
         Row("real-time factor, vision tick + vision pipeline, cameras drawn in turn",
             factor(serial_loop_ms), "x",
-            note="parallel_render=False: step, render(), observe(); same run, interleaved"),
+            note="parallel_render=False: step, render(), observe(); same run"),
         Row("vision tick + vision pipeline / bare renders", float(np.median(loop_ms / bare_ms)),
             "x", limit=1.0, note="median of per-tick ratios: the whole tick within the time of "
                                  "two bare renders in turn"),
