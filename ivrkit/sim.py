@@ -25,7 +25,7 @@ import numpy as np
 from ivrkit import geometry
 from ivrkit.camera import default_cameras
 from ivrkit.checks import check_array, check_choice, check_int, check_number, check_q
-from ivrkit.render import (FAR, NEAR, PARALLEL_MODES, ROBOTS, Light, PairRenderer, depth_map,
+from ivrkit.render import (FAR, NEAR, PARALLEL_MODES, ROBOTS, Light, PairRenderer,
                            load_world, parallel_wanted, pybullet)
 from ivrkit.world import World
 
@@ -355,7 +355,8 @@ class Sim:
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
         result = []
         for i in range(2):
-            image, seg = self._renderer.draw(self._client, i, self._light(), flags)
+            drawing = self._renderer.draw(self._client, i, self._light(), flags)
+            image, seg = drawing.image, drawing.segmentation
             body = seg & ((1 << 24) - 1)
             link = (seg >> 24) - 1
             masks = {name: (body == self._robot) & (link == index)
@@ -364,7 +365,7 @@ class Sim:
             # and its cylinder: within those links, the sphere is the saturated pixels -- or,
             # on the black robot, the pixels whose surface point lies on the sphere.
             if self.config.robot == "black":
-                on_sphere = self._on_sphere(i)
+                on_sphere = self._on_sphere(i, drawing.depth(), masks["yellow"] | masks["link3"])
                 masks["yellow"] &= on_sphere["yellow"]
                 masks["green"] = masks["link3"] & on_sphere["green"]
             else:
@@ -448,25 +449,27 @@ class Sim:
             return self.world.ambient_light(self._steps / self.config.physics_hz)
         return self.config.ambient
 
-    def _on_sphere(self, camera):
+    def _on_sphere(self, camera, depth, among):
         """Per sphere colour, the pixels of ``camera`` whose visible surface lies on that sphere.
 
-        Each pixel's depth (from the renderer's depth buffer) puts its surface point on the
-        pixel's ray; a point within 5 mm of a sphere's surface is that sphere's.
+        Each pixel's ``depth`` (metres along the optical axis, from the renderer's depth buffer)
+        puts its surface point on the pixel's ray; a point within 5 mm of a sphere's surface is
+        that sphere's. Only the pixels of ``among`` ((H, W) bool) are looked at: the others are
+        False.
         """
-        size = self.config.image_size
-        depth = depth_map(self._client, size, self._view[camera], self._projection[camera])
-        vv, uu = np.mgrid[0:size, 0:size]
-        origin, direction = self.cameras[camera].ray(np.column_stack([uu.ravel(), vv.ravel()]))
+        rows, cols = np.nonzero(among)
+        origin, direction = self.cameras[camera].ray(np.column_stack([cols, rows]).astype(float))
         forward = self.cameras[camera].rotation[2]
-        points = origin + direction * (depth.reshape(-1, 1) / (direction @ forward)[:, None])
+        points = origin + direction * (depth[rows, cols][:, None] / (direction @ forward)[:, None])
         centres = self.truth().spheres
-        on_sphere = {colour: (np.linalg.norm(points - centres[colour], axis=1)
-                              < geometry.SPHERE_RADII[colour] + 0.005).reshape(size, size)
-                     for colour in ("yellow", "green")}
-        # The white disc touches the yellow sphere's bottom, which no camera sees.
-        on_sphere["yellow"] &= (points[:, 2] > 0.005 - geometry.SPHERE_RADII["yellow"]).reshape(
-            size, size)
+        on_sphere = {}
+        for colour in ("yellow", "green"):
+            near = np.linalg.norm(points - centres[colour], axis=1) < (
+                geometry.SPHERE_RADII[colour] + 0.005)
+            if colour == "yellow":  # the white disc touches its bottom, which no camera sees
+                near &= points[:, 2] > 0.005 - geometry.SPHERE_RADII["yellow"]
+            on_sphere[colour] = np.zeros(among.shape, bool)
+            on_sphere[colour][rows, cols] = near
         return on_sphere
 
     def _light(self):

@@ -18,17 +18,17 @@ camera's image) and :mod:`~ivrkit.render.worker` (the worker process, and the sw
 ...     client = pybullet.connect(pybullet.DIRECT)
 ...     bodies = load_world(client, "coloured")
 ...     worker.request(pose(client, bodies), light.ambient)
-...     (there, _), here = worker.result(), draw(client, 32, view, projection, light)[0]
+...     (there, _), here = worker.result(), draw(client, 32, view, projection, light).image
 ...     pybullet.disconnect(client)
 >>> there.shape, bool((there == here).all())
 ((32, 32, 3), True)
 """
 
-from ivrkit.render.scene import (FAR, NEAR, ROBOTS, Bodies, Light, depth_map, draw, import_pybullet,
+from ivrkit.render.scene import (FAR, NEAR, ROBOTS, Bodies, Drawing, Light, draw, import_pybullet,
                                  load_world, place, pose, pybullet)
 from ivrkit.render.worker import (PARALLEL_MODES, PARALLEL_VARIABLE, PairRenderer, RenderWorker,
                                   importable, parallel_wanted, serve)
 
 __all__ = ["FAR", "NEAR", "PARALLEL_MODES", "PARALLEL_VARIABLE", "ROBOTS", "Bodies", "Light",
-           "PairRenderer", "RenderWorker", "depth_map", "draw", "import_pybullet", "importable", "load_world",
+           "Drawing", "PairRenderer", "RenderWorker", "draw", "import_pybullet", "importable", "load_world",
            "parallel_wanted", "place", "pose", "pybullet", "serve"]

@@ -8,6 +8,7 @@ moves from one client to another.
 import os
 import sys
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -129,43 +130,45 @@ def place(client, bodies, values):
                                                  physicsClientId=client)
 
 
+class Drawing(NamedTuple):
+    """One camera as pybullet drew it.
+
+    ``image`` is ``(size, size, 3) uint8`` RGB; ``segmentation`` ``(size, size) int``, each
+    pixel's body and link (when the flags ask for it); ``buffer`` the ``(size, size)`` depth
+    buffer, 0 at :data:`NEAR` to 1 at :data:`FAR` (:meth:`depth` turns it into metres).
+    """
+
+    image: np.ndarray
+    segmentation: np.ndarray
+    buffer: np.ndarray
+
+    def depth(self):
+        """``(size, size)`` float: each pixel's surface distance along the optical axis, metres."""
+        buffer = np.asarray(self.buffer, dtype=float).reshape(self.image.shape[:2])
+        return FAR * NEAR / (FAR - (FAR - NEAR) * buffer)
+
+
 def draw(client, size, view, projection, light, flags=None):
-    """Draw one camera: ``(size, size, 3) uint8`` RGB and the ``(size, size)`` segmentation.
+    """Draw one camera: its RGB image, segmentation and depth (a :class:`Drawing`).
 
     >>> from ivrkit.camera import default_cameras
     >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
     >>> bodies = load_world(client, "coloured")
     >>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
-    >>> image, seg = draw(client, 32, camera.gl_view_matrix(),
-    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR), light)
-    >>> image.shape, image.dtype, seg.shape
+    >>> drawing = draw(client, 32, camera.gl_view_matrix(),
+    ...                camera.gl_projection_matrix(near=NEAR, far=FAR), light)
+    >>> drawing.image.shape, drawing.image.dtype, drawing.segmentation.shape
     ((32, 32, 3), dtype('uint8'), (32, 32))
+    >>> depth = drawing.depth()
+    >>> bool(NEAR < depth.min() < depth.max() <= FAR)
+    True
     >>> pybullet.disconnect(client)
     """
     flags = pybullet.ER_NO_SEGMENTATION_MASK if flags is None else flags
-    _, _, rgba, _, seg = pybullet.getCameraImage(
+    _, _, rgba, buffer, seg = pybullet.getCameraImage(
         size, size, view, projection, lightDirection=list(light.direction),
         lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
         lightSpecularCoeff=light.specular, shadow=0, renderer=pybullet.ER_TINY_RENDERER,
         flags=flags, physicsClientId=client)
     image = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
-    return image, np.asarray(seg).reshape(size, size)
-
-
-def depth_map(client, size, view, projection):
-    """``(size, size)`` float: each pixel's surface distance along the optical axis, metres.
-
-    >>> from ivrkit.camera import default_cameras
-    >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
-    >>> bodies = load_world(client, "coloured")
-    >>> depth = depth_map(client, 32, camera.gl_view_matrix(),
-    ...                   camera.gl_projection_matrix(near=NEAR, far=FAR))
-    >>> bool(NEAR < depth.min() < depth.max() <= FAR)
-    True
-    >>> pybullet.disconnect(client)
-    """
-    _, _, _, buffer, _ = pybullet.getCameraImage(
-        size, size, view, projection, renderer=pybullet.ER_TINY_RENDERER,
-        flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=client)
-    buffer = np.asarray(buffer, dtype=float).reshape(size, size)
-    return FAR * NEAR / (FAR - (FAR - NEAR) * buffer)
+    return Drawing(image, np.asarray(seg).reshape(size, size), buffer)

@@ -100,7 +100,7 @@ class PairRenderer:
             try:
                 address = importable(then)
                 worker.request(pose(client, bodies), light.ambient, then=address)
-                first = self.draw(client, 0, light)[0]
+                first = self.draw(client, 0, light).image
                 done = None if then is None else then(first)
                 second, there = worker.result()
                 if then is None:
@@ -121,7 +121,7 @@ class PairRenderer:
                                             specular=light.specular, direction=light.direction)
             except (OSError, RuntimeError):  # no process to be had: draw both here
                 self.parallel = False
-        images = tuple(self.draw(client, camera, light)[0] for camera in (0, 1))
+        images = tuple(self.draw(client, camera, light).image for camera in (0, 1))
         return images if then is None else (images, tuple(then(image) for image in images))
 
     def draw(self, client, camera, light, flags=None):
@@ -304,7 +304,7 @@ def serve():
         values = np.frombuffer(message, dtype="<f8", offset=1)
         place(client, bodies, values[3:])
         light = Light(float(values[1]), diffuse, specular, tuple(direction))
-        image, _ = draw(client, size, view, projection, light)
+        image = draw(client, size, view, projection, light).image
         extra = _apply(functions[int(values[2])], image)
         try:
             for part in (np.array([values[0], len(extra)], "<f8").tobytes(),
