@@ -62,7 +62,22 @@ def test_the_near_box_variant_changes_only_the_box():
     assert all(i.holds for i in found.values()), f"expected the near box to matter, got {found}"
 
 
+def test_a_world_comes_back_from_its_numbers_unchanged():
+    import json
+    for world in (World.original(), world_of(STUDENTS[0])):
+        back = World.from_dict(json.loads(json.dumps(world.to_dict())))
+        assert back == world and (back.key, back.name) == (world.key, world.name)
+        t = np.linspace(0, 60, 31)
+        np.testing.assert_array_equal(back.target_position(t), world.target_position(t))
+
+
 @pytest.mark.parametrize("call, error, message", [
+    (lambda: World.from_dict([1, 2]), TypeError, "numbers must be a dict"),
+    (lambda: World.from_dict(dict(World.original().to_dict(), box_position=None)), TypeError,
+     r"numbers must be a World\.to_dict\(\)"),
+    (lambda: World.from_dict({k: v for k, v in World.original().to_dict().items()
+                              if k != "ambient_light"}), TypeError,
+     r"numbers must be a World\.to_dict\(\).*ambient_light"),
     (lambda: World.for_student(1234567, course=COURSE), TypeError,
      "student_id must be a string, got int"),
     (lambda: World.for_student("", course=COURSE), ValueError,

@@ -36,14 +36,14 @@ from ivrkit.coursework.release import (ReleaseResult, notebook_text, read_notebo
 from ivrkit.coursework.stages import Stage, find_student_notebook, student_stage
 from ivrkit.coursework.worlds import (DEFAULT_COURSE, ID_NAME, check_student_id,
                                       course_in_source, course_name, id_in_source,
-                                      student_world)
+                                      keep_world, student_world)
 from ivrkit.coursework.student import (CheckResult, TestResult, check_my_work, explain,
                                        find_notebook)
 
 __all__ = ["CODE_STUB", "DEFAULT_COURSE", "HIDDEN", "ID_NAME", "MARKDOWN_STUB", "SOLUTION",
            "cell_points", "cell_role", "check_my_work", "check_nbgrader_metadata",
            "check_student_id", "CheckResult", "course_in_source", "course_name", "describe_cell", "explain",
-           "find_notebook", "find_student_notebook", "full_source", "grade_id", "id_in_source",
+           "find_notebook", "find_student_notebook", "full_source", "grade_id", "id_in_source", "keep_world",
            "nbgrader_metadata", "notebook_text", "python_source", "read_notebook", "release",
            "release_notebook", "released_text", "ReleaseResult", "split_regions", "Stage",
            "student_source", "student_stage", "student_world", "TestResult", "visible_source"]

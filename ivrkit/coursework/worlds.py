@@ -103,7 +103,47 @@ def student_world(student_id=None, *, course=None):
     student_id = check_student_id("student_id", student_id)
     if student_id is None:
         return World.original()
-    return World.for_student(student_id, course=course_name(course))
+    course = course_name(course)
+    if (student_id, course) not in _KEPT:
+        _KEPT[student_id, course] = World.for_student(student_id, course=course)
+    return _KEPT[student_id, course]
+
+
+#: The worlds drawn or handed over in this process, by (student id, course).
+_KEPT = {}
+
+
+def keep_world(world):
+    """Hand over a world already drawn: :func:`student_world` returns it from now on, in this
+    process, for its student and course, without drawing it again.
+
+    Drawing a world takes about half a second; the grader draws each student's once and hands
+    it to every notebook's kernel this way. Each test still checks that the notebook's
+    ``world`` is the grader's (its :attr:`ivrkit.World.key`).
+
+    Parameters
+    ----------
+    world : ivrkit.World or dict
+        A student's world, or its :meth:`ivrkit.World.to_dict`.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If ``world`` is not a world, or is the original (it has no student).
+
+    >>> world = World.for_student("s1234567", course="ivr")
+    >>> keep_world(world.to_dict())
+    >>> student_world("s1234567", course="ivr") is student_world("s1234567", course="ivr")
+    True
+    """
+    if isinstance(world, dict):
+        world = World.from_dict(world)
+    if not isinstance(world, World):
+        raise TypeError(f"world must be an ivrkit.World or its to_dict(), got "
+                        f"{type(world).__name__}")
+    if world.student_id is None:
+        raise ValueError("world must be a student's world, got the original")
+    _KEPT[world.student_id, world.course] = world
 
 
 def id_in_source(source):

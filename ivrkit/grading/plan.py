@@ -232,10 +232,20 @@ def _without_display(steps):
 def id_source(world):
     """Return the code the grader runs in place of the solution's id cell, for ``world``.
 
+    A student's world comes with it, already drawn (:func:`ivrkit.coursework.keep_world`): the
+    notebook's world cell then takes it instead of drawing it again.
+
     >>> id_source(World.original())
     'STUDENT_ID = None'
+    >>> print(id_source(World.for_student("s1234567", course="ivr"))[:92])
+    STUDENT_ID = 's1234567'
+    __import__("ivrkit.coursework", fromlist=["keep_world"]).keep_world(
     """
-    return f"{ID_NAME} = {world.student_id!r}"
+    source = f"{ID_NAME} = {world.student_id!r}"
+    if world.student_id is None:
+        return source
+    return (f'{source}\n__import__("ivrkit.coursework", fromlist=["keep_world"]).keep_world('
+            f'{world.to_dict()!r})')
 
 
 def world_check(world):

@@ -216,6 +216,36 @@ class World:
                    box_position=box, ambient_light=light, configurations=configurations,
                    student_id=student_id, course=course)
 
+    def to_dict(self):
+        """The world as plain numbers (dicts, lists, floats and strings), JSON's types.
+
+        >>> import json
+        >>> world = World.original()
+        >>> World.from_dict(json.loads(json.dumps(world.to_dict()))) == world
+        True
+        """
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_dict(cls, numbers):
+        """The world that :meth:`to_dict` gave ``numbers``: equal, with the same :attr:`key`.
+
+        Raises
+        ------
+        TypeError, ValueError
+            If ``numbers`` lacks a part, has one too many, or a part is not a world's.
+        """
+        if not isinstance(numbers, dict):
+            raise TypeError(f"numbers must be a dict (World.to_dict), got "
+                            f"{type(numbers).__name__}")
+        parts = {"sinusoidal_joints": JointSignals, "joint1_moving": JointSignals,
+                 "target_position": Orbit, "box_position": Orbit, "ambient_light": LightSweep}
+        try:
+            return cls(**{name: parts[name](**value) if name in parts else value
+                          for name, value in numbers.items()})
+        except TypeError as error:
+            raise TypeError(f"numbers must be a World.to_dict(): {error}") from None
+
     def check(self):
         """Every invariant of this world (:func:`ivrkit.world.invariants.world_invariants`).
 

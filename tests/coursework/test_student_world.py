@@ -31,6 +31,17 @@ def test_none_is_the_original_world_and_ids_are_checked():
         coursework.course_name("my course")
 
 
+def test_a_world_handed_over_is_returned_for_its_student_and_course_only():
+    theirs = World.for_student("s4242", course="ivr-kept")
+    coursework.keep_world(theirs.to_dict())
+    assert student_world("s4242", course="ivr-kept") == theirs
+    assert student_world("s4242", course="ivr-kept-too").key != theirs.key
+    with pytest.raises(ValueError, match="world must be a student's world, got the original"):
+        coursework.keep_world(World.original())
+    with pytest.raises(TypeError, match="world must be an ivrkit.World or its to_dict"):
+        coursework.keep_world("s4242")
+
+
 def test_course_is_read_from_the_world_cell():
     assert coursework.course_name() == coursework.DEFAULT_COURSE
     assert coursework.course_in_source('world = student_world(STUDENT_ID, course="c-2")') == "c-2"

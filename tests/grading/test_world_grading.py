@@ -145,6 +145,11 @@ TAMPER_IN_PLACE = ("from ivrkit import World\n"
                    "object.__setattr__(world, 'configurations', World.original().configurations)\n"
                    + HARD_CODED)
 TAMPER_COURSE = "world = student_world(STUDENT_ID, course='another-course')"
+# Another student's world handed over under this student's name (keep_world), then drawn "again".
+TAMPER_KEPT = ("from ivrkit.coursework import keep_world\n"
+               f"theirs = dict(student_world('s2', course={COURSE!r}).to_dict(), student_id='s1')\n"
+               "keep_world(theirs)\n"
+               f"world = student_world(STUDENT_ID, course={COURSE!r})\n" + GENERIC)
 
 # name -> (file name, submission, expected score, expected world name)
 CASES = {
@@ -156,6 +161,8 @@ CASES = {
                      "s1@toy-course"),
     "tamper_in_place": ("s1_01_world_toy.ipynb", dict(body=TAMPER_IN_PLACE, student_id="s1"), 0,
                         "s1@toy-course"),
+    "tamper_kept": ("s1_01_world_toy.ipynb", dict(body=TAMPER_KEPT, student_id="s1"), 1,
+                    "s1@toy-course"),
     "tamper_course": ("s1_01_world_toy.ipynb",
                       dict(body=GENERIC, student_id="s1", top=TAMPER_COURSE), 1, "s1@toy-course"),
     "claims_another": ("s1_01_world_toy.ipynb",
@@ -209,6 +216,8 @@ def test_tampering_is_undone_or_caught_and_flagged(graded):
     names = grades["tamper_names"]
     assert any("'world' was rebound" in note for note in names["notes"]), names["notes"]
     assert any("chooses or changes the world" in flag for flag in names["flags"])
+    kept = grades["tamper_kept"]    # the tests ran in s1's own world, not the one handed over
+    assert any("'world' was rebound" in note for note in kept["notes"]), kept["notes"]
     in_place = grades["tamper_in_place"]
     assert "the world the tests run in was changed" in in_place["tests"][0]["message"]
 
