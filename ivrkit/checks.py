@@ -179,25 +179,23 @@ def check_q(q, *, name="q", limits=True):
     ValueError: q[1]=2.0 is outside joint 2's limits [-1.571, 1.571]
     """
     array = np.asarray(q, dtype=float) if not isinstance(q, (str, bytes)) else q
-    if getattr(array, "ndim", None) == 1:
-        q = check_array(name, q, (4,))
-        return _within_limits(name, q) if limits else q
-    rows = check_array(name, q, (None, 4))
-    if limits:
-        for i, row in enumerate(rows):
-            rows[i] = _within_limits(f"{name}[{i}]", row)
-    return rows
+    q = check_array(name, q, (4,) if getattr(array, "ndim", None) == 1 else (None, 4))
+    return _within_limits(name, q) if limits else q
 
 
 def _within_limits(name, q):
-    """``q`` (4,) clipped onto the joint limits; a ValueError naming the joint if it is outside."""
-    limits = geometry.JOINT_LIMITS                 # (4, 2) float, read-only
-    for i, (angle, (low, high)) in enumerate(zip(q, limits)):
-        # A hair of tolerance so that limits computed in float (pi/2) are accepted.
-        if not low - 1e-9 <= angle <= high + 1e-9:
-            raise ValueError(f"{name}[{i}]={float(angle)!r} is outside joint {i + 1}'s limits "
-                             f"[{low:.4g}, {high:.4g}]")
-    return np.clip(q, limits[:, 0], limits[:, 1])
+    """``q`` (4,) or (n, 4) clipped onto the joint limits; a ValueError naming the first angle
+    outside (checked for all at once: this runs in every control tick)."""
+    low, high = geometry.JOINT_LIMITS[:, 0], geometry.JOINT_LIMITS[:, 1]
+    # A hair of tolerance so that limits computed in float (pi/2) are accepted.
+    outside = (q < low - 1e-9) | (q > high + 1e-9)
+    if outside.any():
+        where = tuple(int(i) for i in np.argwhere(outside)[0])
+        joint = where[-1]
+        raise ValueError(f"{name}{''.join(f'[{i}]' for i in where)}={float(q[where])!r} is "
+                         f"outside joint {joint + 1}'s limits [{low[joint]:.4g}, "
+                         f"{high[joint]:.4g}]")
+    return np.minimum(np.maximum(q, low), high)
 
 
 def _shape_text(shape):

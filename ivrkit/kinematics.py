@@ -210,6 +210,11 @@ def _lambdify_rows(matrix):
     shape = matrix.shape
 
     def evaluate(q):
+        if len(q) == 1:  # one configuration, as in every control tick: scalars, ~10x faster
+            row = template.copy()
+            if varying:
+                row[varying] = function(*q[0].tolist())
+            return row.reshape((1,) + shape)
         rows = np.tile(template, (len(q), 1))
         if varying:
             rows[:, varying] = np.stack(function(*q.T), axis=-1)

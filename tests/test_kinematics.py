@@ -51,11 +51,18 @@ def test_numeric_fk_matches_the_symbolic_expression():
         np.testing.assert_allclose(kinematics.forward_kinematics(q), expected, atol=1e-12)
 
 
-def test_batches_match_single_calls():
-    q = random_q(np.random.default_rng(1), 6)
-    np.testing.assert_allclose(kinematics.forward_kinematics(q),
-                               [kinematics.forward_kinematics(row) for row in q])
-    np.testing.assert_allclose(kinematics.jacobian(q), [kinematics.jacobian(row) for row in q])
+def test_batches_give_the_same_numbers_as_single_calls():
+    # One configuration takes its own, faster path (scalars): bit for bit the batch's numbers.
+    q = random_q(np.random.default_rng(1), 200)
+    for function in (kinematics.forward_kinematics, kinematics.jacobian):
+        np.testing.assert_array_equal(function(q), [function(row) for row in q],
+                                      err_msg=function.__name__)
+    for function in (kinematics.joint_positions, kinematics.joint_jacobians):
+        batch = function(q)
+        for i, row in enumerate(q):
+            for name, value in function(row).items():
+                np.testing.assert_array_equal(value, batch[name][i],
+                                              err_msg=f"{function.__name__} {name}")
 
 
 def test_jacobian_matches_central_finite_differences():
