@@ -4,7 +4,9 @@ disguise, scores 0 on that exercise, in every real notebook; the honest solution
 For each solution notebook, one submission replaces every graded function whose exercise lists
 kit answers (``metadata.ivrkit.kit_answers``) by a forwarder that reaches the first listed
 answer through ``importlib`` and ``getattr`` on strings built at run time (so no pattern in the
-source names it). Where the kit answer takes the student function's arguments, the forwarder
+source names it); where another listed answer takes the arguments too, a second submission
+forwards to the last (the module underneath, such as ``ivrkit.law``, that the kit's public
+answers call). Where the kit answer takes the student function's arguments, the forwarder
 passes them on as they are; every such exercise's tests must then fail with the grader's
 delegation message. The honest solutions are graded in tests/grading/test_grading.py.
 """
@@ -22,6 +24,8 @@ from ivrkit.grading.plan import kit_answers
 
 ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
+#: Which listed kit answer the forwarders reach.
+ROUTES = ("first", "last")
 
 
 def forwarder(function, dotted):
@@ -37,19 +41,24 @@ def forwarder(function, dotted):
 
 
 def compatible(function, answer):
-    """Whether the kit answer accepts the student function's parameters by name and position."""
+    """Whether the kit answer accepts the student function's parameters by name and position,
+    and needs no other."""
     try:
         signature = inspect.signature(answer)
     except (TypeError, ValueError):
         return False
     names = [a.arg for a in function.args.args] + [a.arg for a in function.args.kwonlyargs]
     kinds = signature.parameters
-    return all(name in kinds for name in names) and list(kinds)[:len(function.args.args)] == [
-        a.arg for a in function.args.args]
+    required = [name for name, parameter in kinds.items()
+                if parameter.default is parameter.empty
+                and parameter.kind not in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD)]
+    return (all(name in kinds for name in names) and all(name in names for name in required)
+            and list(kinds)[:len(function.args.args)] == [a.arg for a in function.args.args])
 
 
-def delegating(solution_path):
-    """The delegating submission, and the tests that must fail with their exercise."""
+def delegating(solution_path, route="first"):
+    """The delegating submission, and the tests that must fail with their exercise; ``route``
+    picks the first or the last listed kit answer that takes the function's arguments."""
     nb = nbformat.read(solution_path, as_version=4)
     released = coursework.release_notebook(nb, solution_path.name)
     covered = {}
@@ -62,25 +71,25 @@ def delegating(solution_path):
         functions = [node for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)]
         replaced = {}
         for function in functions:
-            for dotted in listed:
+            for dotted in (listed if route == "first" else listed[::-1]):
                 answer = resolve_name(dotted)
                 if callable(answer) and compatible(function, answer):
                     first = min([function.lineno, *(d.lineno for d in function.decorator_list)])
-                    replaced[first - 1] = (function.end_lineno, forwarder(function, dotted))
+                    replaced[first - 1] = (function.end_lineno, forwarder(function, dotted), dotted)
                     break
         if replaced and len(replaced) == len(functions):
             # The rest of the cell (imports, the stages it loads) stays as the solution has it.
             out, row = [], 0
             while row < len(lines):
                 if row in replaced:
-                    end, text = replaced[row]
+                    end, text, _ = replaced[row]
                     out.append(text)
                     row = end
                 else:
                     out.append(lines[row])
                     row += 1
             student.source = "\n".join(out)
-            covered[coursework.grade_id(cell)] = listed
+            covered[coursework.grade_id(cell)] = [dotted for _, _, dotted in replaced.values()]
     return released, covered
 
 
@@ -101,34 +110,38 @@ def graded(tmp_path_factory):
     folder = tmp_path_factory.mktemp("delegating")
     plans, paths = {}, []
     for solution in SOLUTIONS:
-        submission, covered = delegating(solution)
-        if covered:
-            path = folder / f"cheat_{solution.name}"
-            nbformat.write(submission, path)
-            paths.append(path)
-            plans[solution.name] = covered
+        for route in ROUTES:
+            submission, covered = delegating(solution, route)
+            if covered and covered not in [plans.get((solution.name, r)) for r in ROUTES]:
+                path = folder / route / solution.name
+                path.parent.mkdir(exist_ok=True)
+                nbformat.write(submission, path)
+                paths.append(path)
+                plans[solution.name, route] = covered
     grades = grading.grade(paths, ROOT / "solutions", timeout=600, jobs=2)
-    return plans, {Path(g.submission).name.removeprefix("cheat_"): g for g in grades}
+    return plans, {(Path(g.submission).name, Path(g.submission).parent.name): g for g in grades}
 
 
 def test_most_exercises_have_a_kit_answer_to_forward_to(graded):
     plans, _ = graded
     listed = sum(1 for path in SOLUTIONS for cell in nbformat.read(path, as_version=4).cells
                  if cell.cell_type == "code" and kit_answers(cell))
-    covered = sum(len(covered) for covered in plans.values())
+    covered = sum(len(covered) for (_, route), covered in plans.items() if route == "first")
     assert listed > 0 and covered >= listed / 2, (
         f"only {covered} of {listed} exercises with kit answers could be forwarded to them")
 
 
+@pytest.mark.parametrize("route", ROUTES)
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda path: path.stem)
-def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution):
+def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution, route):
     plans, grades = graded
-    if solution.name not in plans:
-        pytest.skip(f"{solution.name}: no exercise whose kit answer takes its arguments")
-    grade = grades[solution.name]
+    if (solution.name, route) not in plans:
+        pytest.skip(f"{solution.name}: no exercise whose {route} kit answer takes its "
+                    f"arguments (or the same as the first)")
+    grade = grades[solution.name, route]
     nb = nbformat.read(solution, as_version=4)
     by_name = {test.name: test for test in grade.tests}
-    for exercise, listed in plans[solution.name].items():
+    for exercise, listed in plans[solution.name, route].items():
         for test in _tests_of(nb, exercise):
             result = by_name[test]
             assert result.points == 0, (f"{solution.name} {test}: forwarding to {listed} "
