@@ -43,9 +43,10 @@ REAL_TIME_LIMIT = 2.0     # at least 2x faster than real time
 LOOP_REAL_TIME_LIMIT = 3.0  # issue 16: render and vision together, at least 3x (two cores)
 
 #: Ticks each side runs in a row before the other takes its turn: a control loop's ticks follow
-#: one another, and a worker left idle between single ticks wakes cold (interleaved tick by tick,
-#: the tick at once measured 39 ms against 28 ms in a row on the same quiet machine).
-TICK_BLOCK = 10
+#: one another, and a worker left idle between ticks wakes cold (interleaved tick by tick, the
+#: tick at once measured 39 ms against 28 ms in a row on one quiet machine; in turns of 10 the
+#: first ticks of each turn still ran cold: median 24-27 ms against 21.4 ms in turns of 30).
+TICK_BLOCK = 30
 
 
 def measure_render(sizes=(200, 400, 800), *, repeats=10, progress=False):
