@@ -255,12 +255,26 @@ def _values(rows):
 
 
 def _requirement(rows):
-    """The rows' shared requirement with ✓ if every row meets it, ✗ if one does not."""
-    limits = {(row.limit, row.below, row.unit) for row in rows if row.limit is not None}
+    """The rows' shared requirement with ✓ if every row it applies to meets it, ✗ if one does
+    not; where it applies to some of the values only, which ones (``"second: > 100 ✓"``).
+
+    >>> from ivrkit.bench.results import Row
+    >>> _requirement([Row("a", 1.0, "x"), Row("b", 120.0, "", limit=100.0, below=False)])
+    'second: > 100 ✓'
+    """
+    limited = [row for row in rows if row.limit is not None]
+    limits = {(row.limit, row.below, row.unit) for row in limited}
     if not limits:
         return ""
     if len(limits) > 1:
-        return "; ".join(row.requirement() for row in rows)
-    meets = [row.meets for row in rows]
+        return "; ".join(row.requirement() for row in limited)
+    meets = [row.meets for row in limited]
     mark = " ✗" if False in meets else (" ✓" if all(meets) else "")
-    return rows[0].requirement().rstrip(" ✓✗") + mark
+    text = limited[0].requirement().rstrip(" ✓✗") + mark
+    if len(limited) < len(rows):
+        which = " and ".join(_ORDINALS[rows.index(row)] for row in limited)
+        text = f"{which}: {text}"
+    return text
+
+
+_ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
