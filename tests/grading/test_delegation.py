@@ -105,43 +105,52 @@ def _tests_of(nb, exercise):
     return tests
 
 
-@pytest.fixture(scope="module")
-def graded(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("delegating")
-    plans, paths = {}, []
+def _submissions():
+    """``{(solution, route): (submission, covered)}``: each notebook's delegating submission by
+    each route, where it forwards to answers of its own (a last route that reaches the same
+    answers as the first adds nothing)."""
+    found = {}
     for solution in SOLUTIONS:
         for route in ROUTES:
             submission, covered = delegating(solution, route)
-            if covered and covered not in [plans.get((solution.name, r)) for r in ROUTES]:
-                path = folder / route / solution.name
-                path.parent.mkdir(exist_ok=True)
-                nbformat.write(submission, path)
-                paths.append(path)
-                plans[solution.name, route] = covered
+            if covered and covered not in [found[solution, r][1] for r in ROUTES
+                                           if (solution, r) in found]:
+                found[solution, route] = (submission, covered)
+    return found
+
+
+SUBMISSIONS = _submissions()
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("delegating")
+    paths = []
+    for (solution, route), (submission, _) in SUBMISSIONS.items():
+        path = folder / route / solution.name
+        path.parent.mkdir(exist_ok=True)
+        nbformat.write(submission, path)
+        paths.append(path)
     grades = grading.grade(paths, ROOT / "solutions", timeout=600, jobs=2)
-    return plans, {(Path(g.submission).name, Path(g.submission).parent.name): g for g in grades}
+    return {(Path(g.submission).name, Path(g.submission).parent.name): g for g in grades}
 
 
-def test_most_exercises_have_a_kit_answer_to_forward_to(graded):
-    plans, _ = graded
+def test_most_exercises_have_a_kit_answer_to_forward_to():
     listed = sum(1 for path in SOLUTIONS for cell in nbformat.read(path, as_version=4).cells
                  if cell.cell_type == "code" and kit_answers(cell))
-    covered = sum(len(covered) for (_, route), covered in plans.items() if route == "first")
+    covered = sum(len(covered) for (_, route), (_, covered) in SUBMISSIONS.items()
+                  if route == "first")
     assert listed > 0 and covered >= listed / 2, (
         f"only {covered} of {listed} exercises with kit answers could be forwarded to them")
 
 
-@pytest.mark.parametrize("route", ROUTES)
-@pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda path: path.stem)
+@pytest.mark.parametrize("solution, route", list(SUBMISSIONS),
+                         ids=lambda value: getattr(value, "stem", value))
 def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution, route):
-    plans, grades = graded
-    if (solution.name, route) not in plans:
-        pytest.skip(f"{solution.name}: no exercise whose {route} kit answer takes its "
-                    f"arguments (or the same as the first)")
-    grade = grades[solution.name, route]
+    grade = graded[solution.name, route]
     nb = nbformat.read(solution, as_version=4)
     by_name = {test.name: test for test in grade.tests}
-    for exercise, listed in plans[solution.name, route].items():
+    for exercise, listed in SUBMISSIONS[solution, route][1].items():
         for test in _tests_of(nb, exercise):
             result = by_name[test]
             assert result.points == 0, (f"{solution.name} {test}: forwarding to {listed} "
