@@ -2,11 +2,12 @@
 
 Timings are wall-clock (``time.perf_counter``) and reported as the median of N repeats, with the
 best of N kept in the row's details: on a shared machine the median says what a student will
-see, the best what the code costs. Comparisons are made inside one run, interleaved tick by tick,
-so that a busy machine slows both sides alike: ivrkit's *vision tick* (``step(0.1)`` and
-``render()`` of both cameras, drawn at once and, in a second Sim, in turn), and the whole tick
-with vision (:func:`ivrkit.vision.look` against ``render()`` then ``observe()``), against two bare
-pybullet renders of the robot URDF alone, in a client of its own, posed the same way.
+see, the best what the code costs. Comparisons are made inside one run, the sides taking turns
+(:data:`TICK_BLOCK` ticks at a time), so that a busy machine slows both alike: ivrkit's *vision
+tick* (``step(0.1)`` and ``render()`` of both cameras, drawn at once and, in a second Sim, in
+turn), and the whole tick with vision (:func:`ivrkit.vision.look` against ``render()`` then
+``observe()``), against two bare pybullet renders of the robot URDF alone, in a client of its
+own, posed the same way.
 
 >>> section = measure_render((32,), repeats=1)
 >>> [row.name for row in section.rows]

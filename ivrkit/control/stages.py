@@ -186,7 +186,7 @@ def _pinv_controller(tick, kp, kd, damping, use_nullspace, avoid_gain, avoid_sof
     qdot0 = None
     if use_nullspace and tick.box is not None:
         qdot0 = law.avoidance_gradient(tick.q, tick.box, avoid_gain, avoid_softness,
-                                               per_link=4)
+                                       per_link=4)
     task = kd * velocity + kp * (tick.goal - tick.end_effector)
     return law.task_joint_velocity(tick.q, task, damping, qdot0)
 

@@ -78,6 +78,10 @@ def course_name(course=None):
     return check_student_id("course", DEFAULT_COURSE if course is None else course)
 
 
+#: The worlds drawn or handed over in this process, by (student id, course).
+_KEPT = {}
+
+
 def student_world(student_id=None, *, course=None):
     """Return the world of the student ``student_id`` in ``course``; None: the report's world.
 
@@ -107,10 +111,6 @@ def student_world(student_id=None, *, course=None):
     if (student_id, course) not in _KEPT:
         _KEPT[student_id, course] = World.for_student(student_id, course=course)
     return _KEPT[student_id, course]
-
-
-#: The worlds drawn or handed over in this process, by (student id, course).
-_KEPT = {}
 
 
 def keep_world(world):

@@ -3,7 +3,6 @@
 How the grade of one submission is kept honest is told in :mod:`ivrkit.grading`.
 """
 
-import functools
 import os
 import re
 import shutil
@@ -271,23 +270,18 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
     walls = Sandbox(kind, limits or Limits(),
                     hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
     identity = identify(submission, notebook, name)
-    world = _student_world(None, None)
+    world = coursework.student_world(None)
     if has_id_cell(solution):  # only then do the notebook's world and the student's id matter
         try:
-            world = _student_world(identity.student_id, grading_course(solution))
+            # drawn once per process for all the student's notebooks (student_world keeps it)
+            world = coursework.student_world(identity.student_id,
+                                             course=grading_course(solution))
         except ValueError as error:  # a course name that is not one: the instructor's to fix
             return _ungraded(submission, name, f"no world to grade in: {error}", sandbox=kind)
     else:
         identity = Identity(identity.student_id, identity.source, identity.found)
     return _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,
                            walls, identity, world)
-
-
-@functools.lru_cache(maxsize=64)
-def _student_world(student_id, course):
-    """The student's world, made once per grading process for all their notebooks (a World is
-    frozen: sharing it changes nothing)."""
-    return coursework.student_world(student_id, course=course)
 
 
 def _grade_notebook(submission, notebook, solution, solution_path, timeout, kernel_name,

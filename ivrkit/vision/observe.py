@@ -102,9 +102,7 @@ def observe(images, cameras, *, previous=None, method="least_squares", parallel=
     (array([0., 0., 9.]), ['blue', 'box', 'green', 'red', 'target', 'yellow'])
     """
     images, cameras = _check_images(images), _check_cameras(cameras)
-    previous = None if previous is None else check_array("previous", previous, (3,))
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
+    previous = _check_previous_and_method(previous, method)
     if not (isinstance(parallel, bool) or parallel == "auto"):
         raise ValueError(f"parallel must be one of {PARALLEL_MODES!r}, got {parallel!r}")
     return _combine(_views(images, parallel_wanted(parallel)), cameras, previous, method)
@@ -145,11 +143,17 @@ def look(sim, *, previous=None, method="least_squares"):
     >>> seen.joints.round(2), bool((seen.joints == same.joints).all())
     (array([ 0.4, -0.3,  0.6]), True)
     """
+    previous = _check_previous_and_method(previous, method)
+    images, views = sim.render_then(_one_view)
+    return images, _combine(views, sim.cameras, previous, method)
+
+
+def _check_previous_and_method(previous, method):
+    """``previous`` as a (3,) float array (or None); a ValueError if it or ``method`` is bad."""
     previous = None if previous is None else check_array("previous", previous, (3,))
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS!r}, got {method!r}")
-    images, views = sim.render_then(_one_view)
-    return images, _combine(views, sim.cameras, previous, method)
+    return previous
 
 
 def _combine(views, cameras, previous, method):
