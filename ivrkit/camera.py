@@ -188,7 +188,7 @@ class Camera:
         # a pixel up (it samples pixel corners, not centres, and flips rows). Shifting the frustum
         # by that half pixel makes its images agree with project(): rendered spheres are centred
         # where project() draws their outlines to within 0.21 px, with no offset left above
-        # 0.01 px on average (tests/test_camera.py; the README's "Pixels" convention).
+        # 0.01 px on average (tests/test_camera.py; docs/design.md's "Pixels" convention).
         shift_u, shift_v = 1 / self.width, 1 / self.height
         projection = np.array([
             [f / aspect, 0, shift_u, 0],

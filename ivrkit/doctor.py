@@ -29,7 +29,7 @@ from ivrkit.checks import check_choice
 PYBULLET_DISTRIBUTIONS = ("pybullet", "pybullet-arm64")
 
 #: The tested platforms, ``(platform.system(), platform.machine())`` -> CPython 3.x minor versions
-#: (the README's Platforms table).
+#: (the Platforms table of docs/students.md).
 SUPPORTED = {("Linux", "x86_64"): (11, 12, 13), ("Darwin", "arm64"): (11, 12, 13),
              ("Darwin", "x86_64"): (11, 12), ("Windows", "AMD64"): (11, 12, 13)}
 
@@ -112,11 +112,11 @@ def check_python(version=None):
     if (3, 11) <= version[:2] <= (3, 13):
         return Check("python", "ok", detail)
     return Check("python", "warn", detail + ": the kit is tested on 3.11, 3.12 and 3.13",
-                 fix="make the .venv with Python 3.11, 3.12 or 3.13 (README: Platforms)")
+                 fix="make the .venv with Python 3.11, 3.12 or 3.13 (docs/students.md: Platforms)")
 
 
 def check_platform(system=None, machine=None, minor=None):
-    """Is this one of the tested platform and Python pairs (the README's Platforms table)?
+    """Is this one of the tested platform and Python pairs (docs/students.md's Platforms table)?
 
     Parameters
     ----------
@@ -142,7 +142,7 @@ def check_platform(system=None, machine=None, minor=None):
     if minor in SUPPORTED.get((system, machine), ()):
         return Check("platform", "ok", detail)
     return Check("platform", "warn", f"{detail} with Python 3.{minor} is not a tested pair",
-                 fix="use a platform and Python from the README's Platforms table")
+                 fix="use a platform and Python from the Platforms table of docs/students.md")
 
 
 def expected_pybullet(system=None, machine=None, minor=None):
@@ -340,7 +340,7 @@ def verdict(checks):
                 f"do the fix shown, then run `python -m ivrkit doctor` again", 1)
     if warned:
         return (f"verdict: ready, but outside what the kit is tested on ({', '.join(warned)}): "
-                f"see the README's Platforms table", 0)
+                f"see the Platforms table of docs/students.md", 0)
     return "verdict: ready: everything the notebooks need works here", 0
 
 

@@ -55,7 +55,7 @@ def test_points_behind_the_camera_project_to_nan():
     assert np.all(np.isnan(cam.project([30.0, 0.0, 5.5])))
 
 
-#: What the README's "Pixels" convention states, at 800 px: the centroid of a fully visible
+#: What the "Pixels" convention of docs/design.md states, at 800 px: the centroid of a fully visible
 #: sphere's rendered pixels against Camera.project of its centre, and against the centre of the
 #: outline Camera.project predicts for it; (median, max) in pixels, each at most this. Measured
 #: with this test's method over 300 random configurations at random times (1281 spheres): median
@@ -133,8 +133,8 @@ def _links(spheres):
             "green": {"link2": link2, "link3": link3}, "red": {"link3": link3}, "target": {}}
 
 
-def test_projection_agrees_with_the_renderer_as_the_readme_states(rng):
-    """Rendered sphere centroids against ``Camera.project``, at the README's figures.
+def test_projection_agrees_with_the_renderer_as_the_design_page_states(rng):
+    """Rendered sphere centroids against ``Camera.project``, at docs/design.md's figures.
 
     Over 30 random configurations (the target moving along its path), every sphere that is fully
     visible: nothing else drawn within 2 px of its outline, no link of its own in front of it, and
@@ -180,7 +180,7 @@ def test_projection_agrees_with_the_renderer_as_the_readme_states(rng):
         errors = np.array(errors)
         assert np.median(errors) <= median and errors.max() <= largest, (
             f"centroid of a fully visible sphere vs {what}: expected median <= {median} px and "
-            f"max <= {largest} px (README), got median {np.median(errors):.3f} px, max "
+            f"max <= {largest} px (docs/design.md), got median {np.median(errors):.3f} px, max "
             f"{errors.max():.3f} px over {len(errors)} spheres")
 
 

@@ -122,7 +122,7 @@ def test_platforms_outside_the_table_warn_but_do_not_fail():
     assert check.status == "warn" and "not a tested pair" in check.detail, check
     assert doctor.verdict([check]) == (
         "verdict: ready, but outside what the kit is tested on (platform): "
-        "see the README's Platforms table", 0)
+        "see the Platforms table of docs/students.md", 0)
 
 
 def test_a_check_names_a_bad_status():

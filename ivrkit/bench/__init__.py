@@ -5,7 +5,7 @@
 - :mod:`ivrkit.bench.worlds` — vision and control across per-student worlds;
 - :mod:`ivrkit.bench.speed` — renders, the vision tick and the notebooks' run times;
 - :mod:`ivrkit.bench.results` — rows and sections, and their Markdown and JSON forms;
-- :mod:`ivrkit.bench.readme` — the README's headline table, written from a run.
+- :mod:`ivrkit.bench.readme` — the headline table of ``docs/benchmarks.md``, written from a run.
 
 This package lists their public names.
 """

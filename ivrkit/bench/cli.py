@@ -31,12 +31,13 @@ against the requirements. But it never hides its own failures: a section that ra
 run (the command names it and exits 1), so every table comes from code that ran.
 
 Measuring (:func:`measure`) is separate from printing (:func:`~ivrkit.bench.results.to_markdown`,
-:func:`~ivrkit.bench.results.to_json`), drawing (:func:`plot`) and the README's table
+:func:`~ivrkit.bench.results.to_json`), drawing (:func:`plot`) and the benchmarks page's table
 (:mod:`ivrkit.bench.readme`). A run saved with ``--save`` prints again with ``--from``::
 
-    python -m ivrkit bench --plot docs/bench.png --save docs/bench.json --readme README.md \\
-        > docs/bench.md                                   # measure once (several minutes)
-    python -m ivrkit bench --from docs/bench.json --readme README.md > docs/bench.md   # reprint
+    python -m ivrkit bench --plot docs/bench.png --save docs/bench.json \\
+        --page docs/benchmarks.md > docs/bench.md      # measure once (several minutes)
+    python -m ivrkit bench --from docs/bench.json \\
+        --page docs/benchmarks.md > docs/bench.md      # reprint, no measuring
 
 >>> result = measure(quick=True, sections=["render"])
 >>> [section.key for section in result.sections]
@@ -236,11 +237,12 @@ def add_arguments(parser):
                         help="directory of the solution notebooks (default: solutions)")
     parser.add_argument("--save", metavar="PATH",
                         help="also write the run as JSON to PATH (print it again with --from)")
-    parser.add_argument("--readme", metavar="PATH",
-                        help=f"write the headline table into PATH between {readme.START} and "
-                             f"{readme.END} (needs a full run)")
+    parser.add_argument("--page", "--readme", dest="page", metavar="PATH",
+                        help=f"write the headline table into PATH (docs/benchmarks.md) between "
+                             f"{readme.START} and {readme.END} (needs a full run; --readme is "
+                             "its older name)")
     parser.add_argument("--from", dest="saved", metavar="PATH",
-                        help="measure nothing: print (and --readme) the run saved in PATH")
+                        help="measure nothing: print (and --page) the run saved in PATH")
 
 
 def run(args):
@@ -277,11 +279,11 @@ def run(args):
             return 1
     if args.save:
         Path(args.save).write_text(to_json(result) + "\n", encoding="utf-8")
-    if args.readme:
+    if args.page:
         try:
-            readme.write_readme(args.readme, result)
-        except ValueError as error:  # a saved run without a row the README shows
-            _usage_error(f"--readme {args.readme}: {error}")
+            readme.write_readme(args.page, result)
+        except ValueError as error:  # a saved run without a row the page shows
+            _usage_error(f"--page {args.page}: {error}")
     output(result, as_json=args.json)
     return 0
 
@@ -295,13 +297,13 @@ def _check_options(args):
     if args.saved and (args.quick or args.only or args.plot):
         _usage_error("--from prints a saved run: --quick, --only and --plot need a new one "
                      "(a saved run keeps no time series to plot)")
-    if args.readme and not args.saved and (args.quick or args.only):
-        _usage_error("--readme needs a full run: drop --quick and --only")
-    if args.readme:  # before measuring for minutes
+    if args.page and not args.saved and (args.quick or args.only):
+        _usage_error("--page needs a full run: drop --quick and --only")
+    if args.page:  # before measuring for minutes
         try:
-            readme.find_block(Path(args.readme).read_text(encoding="utf-8").split("\n"))
+            readme.find_block(Path(args.page).read_text(encoding="utf-8").split("\n"))
         except (OSError, ValueError) as error:
-            _usage_error(f"--readme {args.readme}: {error}")
+            _usage_error(f"--page {args.page}: {error}")
     if args.only:
         unknown = [key for key in args.only.split(",") if key not in SECTIONS]
         if unknown:
@@ -320,7 +322,7 @@ def _command(args):
     words += [flag for flag, on in (("--quick", args.quick), ("--json", args.json)) if on]
     words += [f"{flag} {value}" for flag, value in (
         ("--only", args.only), ("--plot", args.plot), ("--save", args.save),
-        ("--readme", args.readme)) if value]
+        ("--page", args.page)) if value]
     if args.solutions != "solutions":
         words.append(f"--solutions {args.solutions}")
     return " ".join(words)

@@ -1,13 +1,14 @@
-"""The README's benchmark table, written from a run: ``python -m ivrkit bench --readme README.md``.
+"""The benchmarks page's table, written from a run: ``python -m ivrkit bench --page
+docs/benchmarks.md`` (``--readme PATH`` is the option's older name; the table lived in the README).
 
-The README shows a headline subset of the rows (:data:`HEADLINES`), between two markers::
+The page shows a headline subset of the rows (:data:`HEADLINES`), between two markers::
 
     <!-- bench:start -->
     ...written by ivrkit bench, never by hand...
     <!-- bench:end -->
 
 Every number between them comes from one :class:`~ivrkit.bench.results.BenchResult`: a fresh run,
-or a saved one (``--from docs/bench.json``), so the README, ``docs/bench.md`` and
+or a saved one (``--from docs/bench.json``), so ``docs/benchmarks.md``, ``docs/bench.md`` and
 ``docs/bench.json`` are the same run (``tests/bench/test_readme.py`` compares them row by row).
 
 >>> from ivrkit.bench.results import BenchResult, Row, Section
@@ -25,7 +26,7 @@ from pathlib import Path
 from ivrkit.bench.accuracy import REPORT_FK_TABLE
 from ivrkit.bench.results import _cell
 
-#: The lines that open and close the README's generated block.
+#: The lines that open and close the page's generated block.
 START = "<!-- bench:start -->"
 END = "<!-- bench:end -->"
 
@@ -35,12 +36,12 @@ COLUMNS = ("measure", "ivrkit", "requirement", "student report")
 
 @dataclass(frozen=True)
 class Headline:
-    """One README row: some rows of one section, their values side by side.
+    """One row of the table: some rows of one section, their values side by side.
 
     Parameters
     ----------
     label : str
-        What the row measures, as the README says it.
+        What the row measures, as the page says it.
     section : str
         Key of the section the rows come from (``"vision"``, ``"control"``, ...).
     rows : tuple of str
@@ -55,7 +56,7 @@ class Headline:
     report: str = ""
 
     def cells(self, result):
-        """The README row's four cells (:data:`COLUMNS`), from ``result``.
+        """The table row's four cells (:data:`COLUMNS`), from ``result``.
 
         Raises
         ------
@@ -64,13 +65,13 @@ class Headline:
         """
         section = result.section(self.section)
         if section is None:
-            raise ValueError(f"the README's row {self.label!r} needs the section "
+            raise ValueError(f"the table's row {self.label!r} needs the section "
                              f"{self.section!r}, got sections {[s.key for s in result.sections]}"
-                             " (write the README from a full run)")
+                             " (write the table from a full run)")
         by_name = {row.name: row for row in section.rows}
         absent = [name for name in self.rows if name not in by_name]
         if absent:
-            raise ValueError(f"the README's row {self.label!r} needs the rows {absent} of the "
+            raise ValueError(f"the table's row {self.label!r} needs the rows {absent} of the "
                              f"section {self.section!r}, got {list(by_name)}")
         rows = [by_name[name] for name in self.rows]
         return self.label, _values(rows), _requirement(rows), self.report
@@ -80,7 +81,7 @@ _FK_REPORT = (f"{min(REPORT_FK_TABLE.values()):.2f}–{max(REPORT_FK_TABLE.value
               "(fig. 5)")
 _JOINTS = (2, 3, 4)
 
-#: The README's rows, in order.
+#: The table's rows, in order.
 HEADLINES = (
     Headline("joint 2 / 3 / 4 angle RMSE over the sinusoidal motion", "vision",
              tuple(f"joint {j} RMSE" for j in _JOINTS), "figs. 1–3 (plots only)"),
@@ -149,7 +150,7 @@ HEADLINES = (
 
 
 def readme_table(result, headlines=HEADLINES):
-    """The README's block: a line saying which run it is, then the headline table.
+    """The page's block: a line saying which run it is, then the headline table.
 
     Parameters
     ----------
@@ -198,7 +199,7 @@ def find_block(lines):
     Parameters
     ----------
     lines : list of str
-        The README's lines.
+        The page's lines.
 
     Returns
     -------
@@ -214,12 +215,12 @@ def find_block(lines):
     >>> find_block(["# Title", "no table here"])  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: the README must hold one '<!-- bench:start -->' line and, after it, ... got 0 and 0
+    ValueError: the page must hold one '<!-- bench:start -->' line and, after it, ... got 0 and 0
     """
     starts = [i for i, line in enumerate(lines) if line.strip() == START]
     ends = [i for i, line in enumerate(lines) if line.strip() == END]
     if len(starts) != 1 or len(ends) != 1 or ends[0] < starts[0]:
-        raise ValueError(f"the README must hold one {START!r} line and, after it, one {END!r} "
+        raise ValueError(f"the page must hold one {START!r} line and, after it, one {END!r} "
                          f"line; got {len(starts)} and {len(ends)}")
     return starts[0], ends[0]
 
@@ -239,7 +240,7 @@ def update_readme(text, result, headlines=HEADLINES):
 
 
 def write_readme(path, result, headlines=HEADLINES):
-    """Rewrite the README at ``path`` with the block written from ``result`` (see
+    """Rewrite the page at ``path`` with the block written from ``result`` (see
     :func:`update_readme`); the rest of the file is left as it is."""
     path = Path(path)
     path.write_text(update_readme(path.read_text(encoding="utf-8"), result, headlines),

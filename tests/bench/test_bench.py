@@ -215,7 +215,8 @@ def test_the_command_names_the_section_that_raised_and_exits_1(tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--from", "docs/bench.json", "--plot", "x.png"], "--from prints a saved run"),
-    (["--quick", "--readme", "README.md"], "--readme needs a full run"),
+    (["--quick", "--page", "docs/benchmarks.md"], "--page needs a full run"),
+    (["--only", "fk", "--readme", "docs/benchmarks.md"], "--page needs a full run"),
     (["--only", "vision,colour"], "--only must name sections among .*, got colour"),
 ])
 def test_contradictory_options_are_refused(argv, message, capsys):

@@ -1,10 +1,11 @@
-"""The README's benchmark table, ``docs/bench.md`` and ``docs/bench.json`` are one run.
+"""The benchmark table of ``docs/benchmarks.md``, ``docs/bench.md`` and ``docs/bench.json`` are one
+run.
 
 Each is parsed on its own and compared row by row, so a number typed by hand, or a table left
-from an older run, fails here. Regenerate all three from one run (see the README's Benchmarks)::
+from an older run, fails here. Regenerate all three from one run (see docs/benchmarks.md)::
 
-    python -m ivrkit bench --plot docs/bench.png --save docs/bench.json --readme README.md \\
-        > docs/bench.md
+    python -m ivrkit bench --plot docs/bench.png --save docs/bench.json \\
+        --page docs/benchmarks.md > docs/bench.md
 """
 
 import re
@@ -17,10 +18,11 @@ from ivrkit.bench import readme
 from ivrkit.bench.results import BenchResult, Row, Section
 
 ROOT = Path(__file__).resolve().parents[2]
-README = ROOT / "README.md"
+PAGE = ROOT / "docs" / "benchmarks.md"
 BENCH_MD = ROOT / "docs" / "bench.md"
 BENCH_JSON = ROOT / "docs" / "bench.json"
-REGENERATE = "regenerate with: python -m ivrkit bench --from docs/bench.json --readme README.md"
+REGENERATE = ("regenerate with: python -m ivrkit bench --from docs/bench.json "
+              "--page docs/benchmarks.md > docs/bench.md")
 
 
 def _table_rows(lines):
@@ -35,12 +37,12 @@ def _table_rows(lines):
     return rows[1:] if rows and rows[0][:2] in (["measure", "ivrkit"], ["", ""]) else rows
 
 
-def _readme_block(text):
+def _page_block(text):
     lines = text.split("\n")
     starts = [i for i, line in enumerate(lines) if line.strip() == readme.START]
     ends = [i for i, line in enumerate(lines) if line.strip() == readme.END]
     assert len(starts) == 1 and len(ends) == 1 and starts[0] < ends[0], (
-        f"README.md: expected one {readme.START} line, then one {readme.END}; got "
+        f"docs/benchmarks.md: expected one {readme.START} line, then one {readme.END}; got "
         f"{len(starts)} and {len(ends)}")
     return lines[starts[0] + 1:ends[0]]
 
@@ -83,37 +85,38 @@ def test_docs_bench_md_is_the_saved_run(saved):
         f"docs/bench.md: expected the run's command `{saved.command}`")
 
 
-def test_readme_table_is_the_saved_run(saved):
-    got = _table_rows(_readme_block(README.read_text(encoding="utf-8")))
+def test_the_pages_table_is_the_saved_run(saved):
+    got = _table_rows(_page_block(PAGE.read_text(encoding="utf-8")))
     expected = _table_rows(readme.readme_table(saved).split("\n"))
     got_labels, expected_labels = [row[0] for row in got], [row[0] for row in expected]
     assert got_labels == expected_labels, (
-        f"README.md's bench table: expected rows {expected_labels}, got {got_labels}; "
+        f"docs/benchmarks.md's bench table: expected rows {expected_labels}, got {got_labels}; "
         f"{REGENERATE}")
     for got_row, expected_row in zip(got, expected):
         assert got_row == expected_row, (
-            f"README.md's bench table, {got_row[0]!r}: expected {expected_row} "
+            f"docs/benchmarks.md's bench table, {got_row[0]!r}: expected {expected_row} "
             f"(docs/bench.json), got {got_row}; {REGENERATE}")
     caption = readme.readme_table(saved).split("\n")[0]
-    assert caption in _readme_block(README.read_text(encoding="utf-8")), (
-        f"README.md's bench table: expected the caption {caption!r}; {REGENERATE}")
+    assert caption in _page_block(PAGE.read_text(encoding="utf-8")), (
+        f"docs/benchmarks.md's bench table: expected the caption {caption!r}; {REGENERATE}")
 
 
-def test_readme_numbers_are_docs_bench_md_numbers(saved):
-    """Straight from one text to the other: each README value is its rows' values in bench.md."""
-    readme_rows = {row[0]: row for row in _table_rows(
-        _readme_block(README.read_text(encoding="utf-8")))}
+def test_the_pages_numbers_are_docs_bench_md_numbers(saved):
+    """Straight from one text to the other: each value on the page is its rows' values in
+    bench.md."""
+    page_rows = {row[0]: row for row in _table_rows(
+        _page_block(PAGE.read_text(encoding="utf-8")))}
     tables = _bench_md_sections(BENCH_MD.read_text(encoding="utf-8"))
     by_key = {}
     for section in saved.sections:
         by_key[section.key] = tables[section.title]
     for headline in readme.HEADLINES:
         md_values = [by_key[headline.section][name][1] for name in headline.rows]
-        numbers = re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", readme_rows[headline.label][1])
+        numbers = re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", page_rows[headline.label][1])
         expected = [re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", value)[0] for value in md_values]
         assert numbers == expected, (
-            f"README.md {headline.label!r}: expected {expected} (docs/bench.md: {md_values}), "
-            f"got {numbers}")
+            f"docs/benchmarks.md {headline.label!r}: expected {expected} "
+            f"(docs/bench.md: {md_values}), got {numbers}")
 
 
 def _result(**values):
@@ -139,7 +142,7 @@ def test_update_readme_rewrites_only_the_block():
 @pytest.mark.parametrize("text", ["no markers\n", f"{readme.END}\n{readme.START}\n",
                                   f"{readme.START}\n{readme.START}\n{readme.END}\n"])
 def test_update_readme_needs_one_pair_of_markers(text):
-    with pytest.raises(ValueError, match="the README must hold one '<!-- bench:start -->' line"):
+    with pytest.raises(ValueError, match="the page must hold one '<!-- bench:start -->' line"):
         bench.update_readme(text, _result(a=0.01, b=0.02), HEADLINE)
 
 
