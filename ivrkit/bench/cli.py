@@ -35,9 +35,9 @@ Measuring (:func:`measure`) is separate from printing (:func:`~ivrkit.bench.resu
 (:mod:`ivrkit.bench.readme`). A run saved with ``--save`` prints again with ``--from``::
 
     python -m ivrkit bench --plot docs/bench.png --save docs/bench.json \\
-        --page docs/benchmarks.md > docs/bench.md      # measure once (several minutes)
+        --page docs/benchmarks.md --page README.md > docs/bench.md   # measure (several minutes)
     python -m ivrkit bench --from docs/bench.json \\
-        --page docs/benchmarks.md > docs/bench.md      # reprint, no measuring
+        --page docs/benchmarks.md --page README.md > docs/bench.md   # reprint, no measuring
 
 >>> result = measure(quick=True, sections=["render"])
 >>> [section.key for section in result.sections]
@@ -237,10 +237,12 @@ def add_arguments(parser):
                         help="directory of the solution notebooks (default: solutions)")
     parser.add_argument("--save", metavar="PATH",
                         help="also write the run as JSON to PATH (print it again with --from)")
-    parser.add_argument("--page", "--readme", dest="page", metavar="PATH",
-                        help=f"write the headline table into PATH (docs/benchmarks.md) between "
-                             f"{readme.START} and {readme.END} (needs a full run; --readme is "
-                             "its older name)")
+    parser.add_argument("--page", "--readme", dest="page", metavar="PATH", action="append",
+                        help=f"rewrite the generated blocks PATH holds: the headline table "
+                             f"between {readme.START} and {readme.END} (docs/benchmarks.md), "
+                             f"the one line between {readme.SUMMARY_START} and "
+                             f"{readme.SUMMARY_END} (README.md); repeat for more files (needs "
+                             "a full run; --readme is its older name)")
     parser.add_argument("--from", dest="saved", metavar="PATH",
                         help="measure nothing: print (and --page) the run saved in PATH")
 
@@ -279,11 +281,11 @@ def run(args):
             return 1
     if args.save:
         Path(args.save).write_text(to_json(result) + "\n", encoding="utf-8")
-    if args.page:
+    for page in args.page or ():
         try:
-            readme.write_readme(args.page, result)
+            readme.write_readme(page, result)
         except ValueError as error:  # a saved run without a row the page shows
-            _usage_error(f"--page {args.page}: {error}")
+            _usage_error(f"--page {page}: {error}")
     output(result, as_json=args.json)
     return 0
 
@@ -299,11 +301,11 @@ def _check_options(args):
                      "(a saved run keeps no time series to plot)")
     if args.page and not args.saved and (args.quick or args.only):
         _usage_error("--page needs a full run: drop --quick and --only")
-    if args.page:  # before measuring for minutes
+    for page in args.page or ():  # before measuring for minutes
         try:
-            readme.find_block(Path(args.page).read_text(encoding="utf-8").split("\n"))
+            readme.blocks(Path(page).read_text(encoding="utf-8").split("\n"))
         except (OSError, ValueError) as error:
-            _usage_error(f"--page {args.page}: {error}")
+            _usage_error(f"--page {page}: {error}")
     if args.only:
         unknown = [key for key in args.only.split(",") if key not in SECTIONS]
         if unknown:
@@ -321,8 +323,8 @@ def _command(args):
     words = ["python -m ivrkit bench"]
     words += [flag for flag, on in (("--quick", args.quick), ("--json", args.json)) if on]
     words += [f"{flag} {value}" for flag, value in (
-        ("--only", args.only), ("--plot", args.plot), ("--save", args.save),
-        ("--page", args.page)) if value]
+        ("--only", args.only), ("--plot", args.plot), ("--save", args.save)) if value]
+    words += [f"--page {page}" for page in args.page or ()]
     if args.solutions != "solutions":
         words.append(f"--solutions {args.solutions}")
     return " ".join(words)

@@ -7,9 +7,17 @@ The page shows a headline subset of the rows (:data:`HEADLINES`), between two ma
     ...written by ivrkit bench, never by hand...
     <!-- bench:end -->
 
-Every number between them comes from one :class:`~ivrkit.bench.results.BenchResult`: a fresh run,
-or a saved one (``--from docs/bench.json``), so ``docs/benchmarks.md``, ``docs/bench.md`` and
-``docs/bench.json`` are the same run (``tests/bench/test_readme.py`` compares them row by row).
+The README shows one line of it (:data:`SUMMARY`), between two markers of its own::
+
+    <!-- bench:summary:start -->
+    ...one line, written by ivrkit bench...
+    <!-- bench:summary:end -->
+
+``--page PATH`` (as often as there are files) rewrites whichever of the two blocks the file
+holds. Every number between them comes from one :class:`~ivrkit.bench.results.BenchResult`: a
+fresh run, or a saved one (``--from docs/bench.json``), so ``docs/benchmarks.md``, the README,
+``docs/bench.md`` and ``docs/bench.json`` are the same run (``tests/bench/test_readme.py``
+compares them row by row).
 
 >>> from ivrkit.bench.results import BenchResult, Row, Section
 >>> rows = [Row(f"joint {j} RMSE", 0.001 * j, "rad", limit=0.15) for j in (2, 3, 4)]
@@ -26,9 +34,12 @@ from pathlib import Path
 from ivrkit.bench.accuracy import REPORT_FK_TABLE
 from ivrkit.bench.results import _cell
 
-#: The lines that open and close the page's generated block.
+#: The lines that open and close the page's generated table.
 START = "<!-- bench:start -->"
 END = "<!-- bench:end -->"
+#: The lines that open and close the README's generated line.
+SUMMARY_START = "<!-- bench:summary:start -->"
+SUMMARY_END = "<!-- bench:summary:end -->"
 
 #: The table's columns.
 COLUMNS = ("measure", "ivrkit", "requirement", "student report")
@@ -193,13 +204,63 @@ def readme_table(result, headlines=HEADLINES):
     return "\n".join(lines)
 
 
-def find_block(lines):
-    """Where the generated block is: the indices of its :data:`START` and :data:`END` lines.
+
+#: The README's line: a few of the table's measures, in words short enough for one line.
+SUMMARY = (
+    Headline("joint 2 / 3 / 4 worst error in the varying light", "vision_varying",
+             tuple(f"joint {j} max error" for j in _JOINTS)),
+    Headline("target RMSE x / y / z", "vision",
+             ("target RMSE x", "target RMSE y", "target RMSE z")),
+    Headline("both cameras drawn and all the vision, real-time factor, wall clock / CPU", "tick",
+             ("real-time factor, vision tick + vision pipeline",
+              "real-time factor, vision tick + vision pipeline, CPU time")),
+    Headline("the solution notebooks, executed headless", "notebooks",
+             ("all notebooks, total",)),
+    Headline("students graded an hour in the sandbox, --jobs 1 / --jobs 2", "grading",
+             ("grading, students per hour, --jobs 1", "grading, students per hour, --jobs 2")),
+)
+
+
+def summary_line(result, headlines=SUMMARY):
+    """The README's line: each headline's measure and values, with its requirement if any.
+
+    Parameters
+    ----------
+    result : BenchResult
+    headlines : sequence of Headline
+
+    Returns
+    -------
+    str
+        One line of Markdown, without the markers.
+
+    Raises
+    ------
+    ValueError
+        If ``result`` lacks a row that a headline shows.
+
+    >>> from ivrkit.bench.results import BenchResult, Row, Section
+    >>> result = BenchResult("bench", "full", {}, [Section("vision", "Vision", [
+    ...     Row("joint 2 max error", 0.005, "rad", limit=0.15), Row("spheres lost", 0.0, "%")])])
+    >>> summary_line(result, [Headline("joint 2 worst error", "vision", ("joint 2 max error",)),
+    ...                       Headline("spheres lost", "vision", ("spheres lost",))])
+    'The latest full run: joint 2 worst error: 0.005 rad (< 0.15 rad ✓); spheres lost: 0.0 %.'
+    """
+    parts = []
+    for headline in headlines:
+        label, values, requirement, _ = headline.cells(result)
+        parts.append(f"{label}: {values}" + (f" ({requirement})" if requirement else ""))
+    return f"The latest {result.mode} run: " + "; ".join(parts) + "."
+
+def find_block(lines, start=START, end=END):
+    """Where the generated block is: the indices of its ``start`` and ``end`` lines.
 
     Parameters
     ----------
     lines : list of str
         The page's lines.
+    start, end : str
+        The block's markers (default: the table's, :data:`START` and :data:`END`).
 
     Returns
     -------
@@ -208,7 +269,7 @@ def find_block(lines):
     Raises
     ------
     ValueError
-        If ``lines`` do not hold exactly one :data:`START` line followed by one :data:`END`.
+        If ``lines`` do not hold exactly one ``start`` line followed by one ``end``.
 
     >>> find_block(["# Title", START, "| a |", END, "more"])
     (1, 3)
@@ -217,12 +278,34 @@ def find_block(lines):
     ...
     ValueError: the page must hold one '<!-- bench:start -->' line and, after it, ... got 0 and 0
     """
-    starts = [i for i, line in enumerate(lines) if line.strip() == START]
-    ends = [i for i, line in enumerate(lines) if line.strip() == END]
+    starts = [i for i, line in enumerate(lines) if line.strip() == start]
+    ends = [i for i, line in enumerate(lines) if line.strip() == end]
     if len(starts) != 1 or len(ends) != 1 or ends[0] < starts[0]:
-        raise ValueError(f"the page must hold one {START!r} line and, after it, one {END!r} "
+        raise ValueError(f"the page must hold one {start!r} line and, after it, one {end!r} "
                          f"line; got {len(starts)} and {len(ends)}")
     return starts[0], ends[0]
+
+
+def blocks(lines):
+    """The generated blocks that ``lines`` hold: ``(start, end)`` marker pairs, table first.
+
+    Raises
+    ------
+    ValueError
+        If ``lines`` hold neither block, or one block's markers are not one pair
+        (:func:`find_block`).
+
+    >>> blocks(["# README", SUMMARY_START, "old line", SUMMARY_END])
+    [('<!-- bench:summary:start -->', '<!-- bench:summary:end -->')]
+    """
+    held = [(start, end) for start, end in ((START, END), (SUMMARY_START, SUMMARY_END))
+            if any(line.strip() in (start, end) for line in lines)]
+    if not held:
+        raise ValueError(f"the page must hold a table between {START!r} and {END!r}, or a "
+                         f"line between {SUMMARY_START!r} and {SUMMARY_END!r}; got neither")
+    for start, end in held:
+        find_block(lines, start, end)
+    return held
 
 
 def update_readme(text, result, headlines=HEADLINES):
@@ -239,11 +322,35 @@ def update_readme(text, result, headlines=HEADLINES):
     return "\n".join(lines[:start + 1] + readme_table(result, headlines).split("\n") + lines[end:])
 
 
-def write_readme(path, result, headlines=HEADLINES):
-    """Rewrite the page at ``path`` with the block written from ``result`` (see
-    :func:`update_readme`); the rest of the file is left as it is."""
+def update_page(text, result, headlines=HEADLINES, summary=SUMMARY):
+    """``text`` with each generated block it holds (:func:`blocks`) written from ``result``: the
+    table (:func:`readme_table` of ``headlines``), the line (:func:`summary_line` of ``summary``).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` holds no block (:func:`blocks`) or ``result`` lacks a row.
+
+    >>> from ivrkit.bench.results import BenchResult, Row, Section
+    >>> result = BenchResult("bench", "full", {}, [Section("tick", "Tick", [Row("t", 2.0, "x")])])
+    >>> update_page(f"# Title\\n{SUMMARY_START}\\nold\\n{SUMMARY_END}", result,
+    ...             summary=[Headline("the tick", "tick", ("t",))]).split("\\n")[2]
+    'The latest full run: the tick: 2.00 x.'
+    """
+    lines = text.split("\n")
+    for start, end in blocks(lines):
+        first, last = find_block(lines, start, end)
+        block = (readme_table(result, headlines) if start == START
+                 else summary_line(result, summary))
+        lines = lines[:first + 1] + block.split("\n") + lines[last:]
+    return "\n".join(lines)
+
+
+def write_readme(path, result, headlines=HEADLINES, summary=SUMMARY):
+    """Rewrite the page at ``path`` with the blocks it holds written from ``result`` (see
+    :func:`update_page`); the rest of the file is left as it is."""
     path = Path(path)
-    path.write_text(update_readme(path.read_text(encoding="utf-8"), result, headlines),
+    path.write_text(update_page(path.read_text(encoding="utf-8"), result, headlines, summary),
                     encoding="utf-8")
 
 

@@ -217,6 +217,8 @@ def test_the_command_names_the_section_that_raised_and_exits_1(tmp_path):
     (["--from", "docs/bench.json", "--plot", "x.png"], "--from prints a saved run"),
     (["--quick", "--page", "docs/benchmarks.md"], "--page needs a full run"),
     (["--only", "fk", "--readme", "docs/benchmarks.md"], "--page needs a full run"),
+    (["--from", "docs/bench.json", "--page", "docs/benchmarks.md", "--page", "pyproject.toml"],
+     "--page pyproject.toml: the page must hold a table .* got neither"),
     (["--only", "vision,colour"], "--only must name sections among .*, got colour"),
 ])
 def test_contradictory_options_are_refused(argv, message, capsys):

@@ -1,11 +1,11 @@
-"""The benchmark table of ``docs/benchmarks.md``, ``docs/bench.md`` and ``docs/bench.json`` are one
-run.
+"""The benchmark table of ``docs/benchmarks.md``, the README's line, ``docs/bench.md`` and
+``docs/bench.json`` are one run.
 
 Each is parsed on its own and compared row by row, so a number typed by hand, or a table left
 from an older run, fails here. Regenerate all three from one run (see docs/benchmarks.md)::
 
     python -m ivrkit bench --plot docs/bench.png --save docs/bench.json \\
-        --page docs/benchmarks.md > docs/bench.md
+        --page docs/benchmarks.md --page README.md > docs/bench.md
 """
 
 import re
@@ -19,10 +19,11 @@ from ivrkit.bench.results import BenchResult, Row, Section
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "benchmarks.md"
+README = ROOT / "README.md"
 BENCH_MD = ROOT / "docs" / "bench.md"
 BENCH_JSON = ROOT / "docs" / "bench.json"
 REGENERATE = ("regenerate with: python -m ivrkit bench --from docs/bench.json "
-              "--page docs/benchmarks.md > docs/bench.md")
+              "--page docs/benchmarks.md --page README.md > docs/bench.md")
 
 
 def _table_rows(lines):
@@ -37,13 +38,12 @@ def _table_rows(lines):
     return rows[1:] if rows and rows[0][:2] in (["measure", "ivrkit"], ["", ""]) else rows
 
 
-def _page_block(text):
+def _page_block(text, start=readme.START, end=readme.END, name="docs/benchmarks.md"):
     lines = text.split("\n")
-    starts = [i for i, line in enumerate(lines) if line.strip() == readme.START]
-    ends = [i for i, line in enumerate(lines) if line.strip() == readme.END]
+    starts = [i for i, line in enumerate(lines) if line.strip() == start]
+    ends = [i for i, line in enumerate(lines) if line.strip() == end]
     assert len(starts) == 1 and len(ends) == 1 and starts[0] < ends[0], (
-        f"docs/benchmarks.md: expected one {readme.START} line, then one {readme.END}; got "
-        f"{len(starts)} and {len(ends)}")
+        f"{name}: expected one {start} line, then one {end}; got {len(starts)} and {len(ends)}")
     return lines[starts[0] + 1:ends[0]]
 
 
@@ -119,6 +119,29 @@ def test_the_pages_numbers_are_docs_bench_md_numbers(saved):
             f"(docs/bench.md: {md_values}), got {numbers}")
 
 
+def test_the_readmes_line_is_the_saved_run(saved):
+    got = _page_block(README.read_text(encoding="utf-8"), readme.SUMMARY_START,
+                      readme.SUMMARY_END, "README.md")
+    expected = readme.summary_line(saved)
+    assert got == [expected], f"README.md's bench line: expected {expected!r}, got {got}; " + (
+        REGENERATE)
+    assert "<!-- bench:start -->" not in README.read_text(encoding="utf-8"), (
+        "README.md: expected no bench table (its home is docs/benchmarks.md)")
+
+
+def test_the_readmes_line_shows_docs_bench_md_numbers(saved):
+    """Each value of the README's line is the same row's value in docs/bench.md, as text."""
+    line = _page_block(README.read_text(encoding="utf-8"), readme.SUMMARY_START,
+                       readme.SUMMARY_END, "README.md")[0]
+    tables = {section.key: _bench_md_sections(BENCH_MD.read_text(encoding="utf-8"))[
+        section.title] for section in saved.sections}
+    for headline in readme.SUMMARY:
+        values = [tables[headline.section][name][1] for name in headline.rows]
+        numbers = [re.findall(r"-?\d+(?:\.\d+)?", value)[0] for value in values]
+        shown = f"{headline.label}: " + " / ".join(numbers)
+        assert shown in line, f"README.md's bench line: expected {shown!r} (docs/bench.md)"
+
+
 def _result(**values):
     rows = [Row(name, value, "m", limit=0.15) for name, value in values.items()]
     return BenchResult("python -m ivrkit bench", "full", {"cpu": "x", "cores": "2"},
@@ -144,6 +167,29 @@ def test_update_readme_rewrites_only_the_block():
 def test_update_readme_needs_one_pair_of_markers(text):
     with pytest.raises(ValueError, match="the page must hold one '<!-- bench:start -->' line"):
         bench.update_readme(text, _result(a=0.01, b=0.02), HEADLINE)
+
+
+def test_update_page_rewrites_each_block_the_page_holds():
+    summary = (bench.Headline("b", "vision", ("b",)),)
+    both = (f"# README\n{readme.SUMMARY_START}\nold line\n{readme.SUMMARY_END}\n"
+            f"{readme.START}\nold table\n{readme.END}\n")
+    updated = bench.update_page(both, _result(a=0.01, b=0.2), HEADLINE, summary)
+    assert f"{readme.SUMMARY_START}\nThe latest full run: b: 0.200 m (< 0.15 m ✗).\n" in updated
+    assert "| a / b | 0.010 / 0.200 m | < 0.15 m ✗ | fig. 1 |" in updated, updated
+    assert "old" not in updated, updated
+    only_line = f"intro\n{readme.SUMMARY_START}\n{readme.SUMMARY_END}\nafter"
+    assert bench.update_page(only_line, _result(a=0.01, b=0.2), HEADLINE, summary) == (
+        f"intro\n{readme.SUMMARY_START}\nThe latest full run: b: 0.200 m (< 0.15 m ✗).\n"
+        f"{readme.SUMMARY_END}\nafter")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("no markers\n", "got neither"),
+    (f"{readme.SUMMARY_END}\n{readme.SUMMARY_START}\n", "must hold one '<!-- bench:summary"),
+])
+def test_update_page_needs_a_block(text, message):
+    with pytest.raises(ValueError, match=message):
+        bench.update_page(text, _result(a=0.01, b=0.02), HEADLINE)
 
 
 def test_a_headline_names_the_row_it_lacks():
