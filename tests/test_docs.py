@@ -73,10 +73,12 @@ def anchors(path):
 
 
 def links(path):
-    """The link targets in the Markdown file at ``path``, as (line number, target)."""
-    return [(number, match.group(1))
-            for number, line in _prose_lines(path.read_text(encoding="utf-8"))
-            for match in _LINK.finditer(_CODE_SPAN.sub("", line))]
+    """The link targets in the Markdown file at ``path``, as (line number, target); a link's
+    text may run over several lines."""
+    numbered = list(_prose_lines(path.read_text(encoding="utf-8")))
+    text = "\n".join(_CODE_SPAN.sub("", line) for _, line in numbered)
+    return [(numbered[text.count("\n", 0, match.start(1))][0], match.group(1))
+            for match in _LINK.finditer(text)]
 
 
 def _documents():
@@ -148,6 +150,6 @@ def test_slugs_follow_githubs_rules(heading, anchor):
 def test_a_broken_anchor_is_found(tmp_path):
     page = tmp_path / "page.md"
     page.write_text("# Title\n\n## A part\n\n[ok](#a-part), [bad](#no-part), `[code](#x)`\n\n"
-                    "```\n[fenced](#y)\n```\n", encoding="utf-8")
+                    "```\n[fenced](#y)\n```\n\n![two\nlines](#z)\n", encoding="utf-8")
     assert anchors(page) == {"title", "a-part"}
-    assert [target for _, target in links(page)] == ["#a-part", "#no-part"]
+    assert links(page) == [(5, "#a-part"), (5, "#no-part"), (12, "#z")]
