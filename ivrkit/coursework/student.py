@@ -88,11 +88,15 @@ def explain(ename, evalue, *, status="error", part="visible", timeout=None):
 
 @dataclass(frozen=True)
 class CheckResult:
-    """The visible tests' results for one notebook, as :func:`check_my_work` found them."""
+    """The visible tests' results for one notebook, as :func:`check_my_work` found them.
+
+    ``not_run`` says why no test ran (the notebook has not run in this kernel), or is empty.
+    """
 
     notebook: str
     tests: tuple
     warnings: tuple = ()
+    not_run: str = ""
 
     @property
     def passed(self):
@@ -101,6 +105,8 @@ class CheckResult:
 
     def text(self):
         """Return the results as a plain-text table."""
+        if self.not_run:
+            return f"Visible tests of {self.notebook}: not run\n\n{self.not_run}"
         width = max([len(test.name) for test in self.tests] + [4])
         lines = [f"Visible tests of {self.notebook}: {self.passed} of {len(self.tests)} pass", ""]
         for test in self.tests:
@@ -113,6 +119,9 @@ class CheckResult:
         """Return the results as an HTML table."""
         from html import escape
 
+        if self.not_run:
+            return (f"<p><b>Visible tests of {escape(self.notebook)}: not run</b></p>"
+                    f"<p style='color:#b00'>{escape(self.not_run)}</p>")
         rows = "".join(
             f"<tr><td><code>{escape(test.name)}</code></td><td>{test.max_points:g}</td>"
             f"<td style='color:{'green' if test.passed else '#b00'}'>"
@@ -126,6 +135,8 @@ class CheckResult:
                 f"<p><i>{escape(HIDDEN_NOTE)}</i></p>")
 
     def __repr__(self):
+        if self.not_run:
+            return f"CheckResult({self.notebook!r}: not run, the notebook has not run here)"
         return f"CheckResult({self.notebook!r}: {self.passed}/{len(self.tests)} visible tests pass)"
 
 
@@ -254,6 +265,9 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
     else:
         path = find_notebook(notebook_name, running=running_notebook(namespace))
     nb = read_notebook(path)
+    missing = unrun_names(nb, namespace)
+    if missing:
+        return _show(CheckResult(path.stem, (), not_run=not_run_message(missing)), shell)
     tests = []
     with AnswerWatch(nb, namespace) as watch:  # warns of calls of the kit's own answers
         for index, cell in enumerate(nb.cells):
@@ -267,6 +281,10 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
             tests.append(TestResult(name, 0.0 if message else points, points, not message,
                                     message or "the visible part passes"))
     result = CheckResult(path.stem, tuple(tests), (*watch.warnings, *world_warnings(namespace)))
+    return _show(result, shell)
+
+
+def _show(result, shell):
     if shell is not None:
         from IPython.display import HTML, display
 
@@ -274,6 +292,81 @@ def check_my_work(notebook_name, namespace=None, *, path=None):
     else:
         print(result.text())
     return result
+
+
+def given_names(nb):
+    r"""Return the names the notebook's given cells define before its first test, in order.
+
+    The given cells (imports, the student id, the world) are the kit's, not the student's: run
+    from the top, they always define these names, so a kernel without them has not run the
+    notebook (it was restarted, or ``check_my_work`` was called from elsewhere).
+
+    >>> import nbformat
+    >>> nb = nbformat.v4.new_notebook(cells=[
+    ...     nbformat.v4.new_code_cell("import numpy as np\nfrom ivrkit import plots\nworld = 1"),
+    ...     nbformat.v4.new_code_cell("def mine():\n    raise NotImplementedError()")])
+    >>> given_names(nb)
+    ['np', 'plots', 'world', 'mine']
+    """
+    import ast
+
+    names = []
+    for cell in nb.cells:
+        if cell.cell_type != "code" or "check_my_work(" in cell.source:
+            continue
+        role = cell_role(cell)
+        if role == "test":
+            break
+        if role == "solution":
+            continue
+        try:
+            tree = ast.parse(python_source(cell.source))
+        except (SyntaxError, ImportError):
+            continue
+        for node in tree.body:
+            names += _bound(node)
+    return list(dict.fromkeys(names))
+
+
+def _bound(node):
+    """The names one top-level statement binds for certain (not inside an ``if`` or a loop)."""
+    import ast
+
+    if isinstance(node, (ast.Import, ast.ImportFrom)):
+        return [alias.asname or alias.name.split(".")[0] for alias in node.names
+                if alias.name != "*"]
+    if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+        return [node.name]
+    targets = (node.targets if isinstance(node, ast.Assign)
+               else [node.target] if isinstance(node, ast.AnnAssign) and node.value else [])
+    return [name.id for target in targets for name in ast.walk(target)
+            if isinstance(name, ast.Name)]
+
+
+def unrun_names(nb, namespace):
+    """Return the given cells' names (:func:`given_names`) that ``namespace`` lacks.
+
+    >>> import nbformat
+    >>> nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("import numpy as np")])
+    >>> unrun_names(nb, {}), unrun_names(nb, {"np": None})
+    (['np'], [])
+    """
+    return [name for name in given_names(nb) if name not in namespace]
+
+
+def not_run_message(missing):
+    """Return what to do when the notebook's own cells have not run in this kernel.
+
+    >>> not_run_message(["np", "world"])[:57]
+    'The notebook has not run in this kernel (np and world are'
+    """
+    shown = missing[:4] + (["…"] if len(missing) > 4 else [])
+    names = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " and " + shown[-1]
+    verb = "is" if len(missing) == 1 else "are"
+    return (f"The notebook has not run in this kernel ({names} {verb} not defined: it was "
+            f"restarted, or this was called from outside it), so no test was run. Run the "
+            f"notebook from the top (Run > Run All Cells; if a cell stops with an error, fix "
+            f"that one first), then run this cell again.")
 
 
 def world_warnings(namespace):

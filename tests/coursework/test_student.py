@@ -93,3 +93,32 @@ def test_a_call_of_the_kits_own_answer_is_warned_of(tmp_path):
     exec(STUDENT.replace("raise NotImplementedError()", "return float(np.sqrt(np.dot(v, v)))"),
          honest)
     assert coursework.check_my_work("01_toy", honest, path=TOY).warnings == ()
+
+
+def test_a_kernel_that_has_not_run_the_notebook_is_told_to_run_it(tmp_path):
+    """After a restart (or from outside the kernel) no test runs, and none is reported failed."""
+    result = coursework.check_my_work("01_toy", {}, path=TOY)
+    assert result.tests == () and result.not_run, result
+    assert "np, SCALE and close are not defined" in result.not_run and "from the top" in result.not_run
+    assert "FAIL" not in result.text() and "not run" in result.text()
+    # once the given cells have run, the student's unfinished work still fails
+    namespace = {}
+    exec(STUDENT, namespace)
+    assert not coursework.check_my_work("01_toy", namespace, path=TOY).not_run
+
+
+@pytest.mark.parametrize("notebook", sorted(p.name for p in (ROOT / "solutions").glob("*.ipynb")))
+def test_only_the_last_cell_in_a_fresh_kernel_says_run_from_the_top(notebook, monkeypatch, capsys):
+    """Issue 23's bar: a solution notebook's check cell alone, in a fresh namespace."""
+    import nbformat
+
+    nb = nbformat.read(ROOT / "solutions" / notebook, as_version=4)
+    last = [cell for cell in nb.cells if cell.cell_type == "code"][-1]
+    assert "check_my_work(" in last.source, last.source
+    monkeypatch.chdir(ROOT / "solutions")
+    namespace = {}
+    exec(compile(last.source.replace("check_my_work(", "RESULT = check_my_work(", 1), notebook,
+                 "exec"), namespace)
+    result = namespace["RESULT"]
+    assert result.not_run and result.tests == (), result
+    assert "Run the notebook from the top" in capsys.readouterr().out
