@@ -17,7 +17,7 @@ import sys
 # command -> (module, one-line help). Each module has add_arguments(parser) and run(args) -> int.
 COMMANDS = {
     "release": ("ivrkit.coursework.release", "write student notebooks from the solution notebooks"),
-    "grade": ("ivrkit.grading.grade", "grade submissions against the solution notebooks' tests"),
+    "grade": ("ivrkit.grading.command", "grade submissions against the solution notebooks' tests"),
     "templates": ("ivrkit.templates", "render the template images for target detection"),
     "bench": ("ivrkit.bench.cli", "measure accuracy and speed on this machine"),
     "refresh": ("ivrkit.coursework.refresh", "store the outputs nbval checks in solution notebooks"),

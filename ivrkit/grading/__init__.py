@@ -37,9 +37,9 @@ How a submission is kept from earning points it did not earn
    kernel replays the steps before it and grading goes on.
 6. What the guard undid is reported in the notes; code that reaches into the interpreter or
    the grader (``set_custom_exc``, ``sys.modules``, ``__code__``, ``ctypes``, ...) is listed in
-   ``flags`` for the instructor to review. Limit: code running in the same process can, in
-   principle, defeat any in-process guard; code written to attack this grader is caught by
-   the flags and by an instructor's eye, not by proof.
+   ``flags`` for the instructor to review (the gradebook's ``flags`` column). Limit: code
+   running in the same process can, in principle, defeat any in-process guard; code written
+   to attack this grader is caught by the flags and by an instructor's eye, not by proof.
 7. What the kernel can reach outside itself is walled off (:mod:`ivrkit.grading.sandbox`): on
    Linux with bubblewrap it sees only the copy of the submission's folder, Python and the
    kit; not the solutions, the other submissions, the instructor's files or the network; its
@@ -48,8 +48,10 @@ How a submission is kept from earning points it did not earn
    as the instructor, and code that reads the solutions from disk could score.
 
 8. The world the tests run in is the grader's (:mod:`ivrkit.grading.identity`): the student's
-   id is read from the submission without running it (metadata, nbgrader folder, file name,
-   id cell, in that order; no id or ids that disagree are flagged), the solution's id cell is
+   id is read from the submission without running it (metadata, nbgrader folder, file name
+   as platforms give it, folder, id cell, in that order; no id or ids that disagree are
+   flagged; with a class list only its ids count, and a submission naming none is kept
+   apart, not graded), the solution's id cell is
    replaced by that id, the guard keeps the instructor's ``world`` and ``STUDENT_ID`` like
    any instructor name, and before every test the world's key and name are checked against
    the grader's own :class:`ivrkit.World`. Saved outputs that show another world are flagged.
@@ -62,15 +64,22 @@ How a submission is kept from earning points it did not earn
 
 Modules, in the order a grade is made:
 
-- :mod:`ivrkit.grading.grade` — the command: match each submission to its solution, grade it,
-  write the gradebook (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
-- :mod:`ivrkit.grading.identity` — whose submission it is, so which world it is graded in;
+- :mod:`ivrkit.grading.command` — the command line: what is checked before any kernel starts,
+  and what a run writes;
+- :mod:`ivrkit.grading.course` — the course the solutions make: which notebooks count, what
+  each is worth, each student's total (``students.csv``);
+- :mod:`ivrkit.grading.grade` — match each submission to its solution and grade it
+  (:func:`grade`, :func:`grade_submission`, :func:`match_solution`);
+- :mod:`ivrkit.grading.identity` — whose submission it is (platforms' file names, a class
+  list), so which world it is graded in;
 - :mod:`ivrkit.grading.plan` — the cells one kernel runs (:func:`assemble`), reading them with
   :mod:`ivrkit.grading.names` and leaving out :mod:`ivrkit.grading.display`'s display cells;
 - :mod:`ivrkit.grading.execute` — running them in a fresh kernel (nbclient);
 - :mod:`ivrkit.grading.sandbox` — the kernel's walls and limits (bubblewrap, control groups);
 - :mod:`ivrkit.grading.report` — the gradebook and the feedback files;
-- :mod:`ivrkit.grading.merge` — one class's grades from the JSON of many grading jobs;
+- :mod:`ivrkit.grading.manual` — the written answers, marked by hand (``marks.csv``);
+- :mod:`ivrkit.grading.merge` — one class's grades from the JSON of many grading jobs, and the
+  grades a run keeps (``grades.json``) to merge marks onto without grading again;
 - :mod:`ivrkit.grading.kernel` — the guard, sent as text into the grading kernel (standard
   library only).
 """

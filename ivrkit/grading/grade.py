@@ -13,15 +13,12 @@ from pathlib import Path
 
 from ivrkit import coursework
 from ivrkit.coursework import TestResult, explain
-from ivrkit.grading import merge
 from ivrkit.coursework.worlds import binds_id
+from ivrkit.grading.course import is_option
 from ivrkit.grading.identity import Identity, foreign_outputs, identify
-from ivrkit.grading.manual import apply_marks, manual_answers, read_marks
-from ivrkit.grading.report import (NotebookGrade, _atomic_write, write_feedback, write_gradebook,
-                                   write_students)
-from ivrkit.grading.sandbox import (Limits, Sandbox, SandboxError, choose_sandbox, describe,
-                                    hidden_paths, limit_message, limits_from)
-from ivrkit.grading.sandbox import add_arguments as add_sandbox_arguments
+from ivrkit.grading.manual import manual_answers
+from ivrkit.grading.report import NotebookGrade
+from ivrkit.grading.sandbox import Limits, Sandbox, choose_sandbox, hidden_paths, limit_message
 from ivrkit.render import PARALLEL_VARIABLE
 
 _COPY_LIMIT = 200 * 2**20  # bytes of a submission's folder copied for its kernel
@@ -170,14 +167,9 @@ def score(plan, outcomes, *, timeout=None, limits=None):
     return tuple(tests), tuple(dict.fromkeys(notes))
 
 
-def is_option(solution):
-    """Whether a solution notebook is one of the options (``metadata.ivrkit.option``)."""
-    return bool(solution.metadata.get("ivrkit", {}).get("option", False))
-
-
-def _ungraded(submission, notebook, message, tests=(), sandbox="none"):
-    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), graded=False,
-                         sandbox=sandbox)
+def _ungraded(submission, notebook, message, tests=(), sandbox="none", flags=()):
+    return NotebookGrade(str(submission), notebook, tuple(tests), (message,), tuple(flags),
+                         graded=False, sandbox=sandbox)
 
 
 def has_id_cell(solution):
@@ -209,8 +201,31 @@ def grading_course(solution):
     return coursework.course_name(None)
 
 
+def _read(submission):
+    """``(notebook, None)``, or ``(None, the error)`` for a file that is not a notebook."""
+    try:
+        return coursework.read_notebook(submission), None
+    except Exception as error:  # noqa: BLE001 - any unreadable file is the student's
+        return None, error
+
+
+def identify_file(submission, notebook_name, *, class_list=None):
+    """Return whose a submission is (:func:`ivrkit.grading.identity.identify`), an unreadable
+    one by its path alone.
+
+    Nothing of the student's runs: the command calls this before any kernel starts, to check
+    the marks file against who handed in what.
+
+    >>> identify_file("s1_01_x.ipynb", "01_x").student_id  # no such file: the name says
+    's1'
+    """
+    notebook, _ = _read(submission)
+    return identify(submission, notebook if notebook is not None else {}, notebook_name,
+                    class_list=class_list)
+
+
 def grade_submission(submission, solutions="solutions", *, timeout=300.0,
-                     kernel_name="python3", sandbox="auto", limits=None):
+                     kernel_name="python3", sandbox="auto", limits=None, class_list=None):
     """Grade one submission: run it in a fresh kernel with its solution notebook's tests.
 
     Parameters
@@ -228,11 +243,15 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
         where it works here, else unsandboxed. ``NotebookGrade.sandbox`` says which.
     limits : ivrkit.grading.sandbox.Limits, optional
         The sandbox's memory, process and file limits; :class:`Limits` () by default.
+    class_list : sequence of str, optional
+        The class's ids (``--class-list``): the submission is graded as the listed id it
+        names, and one that names none is kept apart: flagged, not graded.
 
     Returns
     -------
     NotebookGrade
-        ``graded`` is False when no solution matches or the grader itself failed. Its tests
+        ``graded`` is False when no solution matches, the submission is kept apart, or the
+        grader itself failed. Its tests
         ran in the world of the student the submission names (:mod:`ivrkit.grading.identity`);
         ``world`` and ``world_key`` say which.
 
@@ -255,21 +274,24 @@ def grade_submission(submission, solutions="solutions", *, timeout=300.0,
     except ValueError as error:
         return _ungraded(submission, "", str(error), sandbox=kind)
     name = solution_path.stem
-    try:
-        notebook = coursework.read_notebook(submission)
-    except Exception as error:  # any unreadable file is the student's: it earns nothing
+    notebook, error = _read(submission)
+    identity = identify(submission, notebook if notebook is not None else {}, name,
+                        class_list=class_list)
+    if identity.kept_apart:  # credited to no one, so graded in no one's world
+        return _ungraded(submission, name, "not graded: the submission names no student id of "
+                         "the class list (see the flags)", sandbox=kind, flags=identity.flags)
+    if notebook is None:  # an unreadable file is the student's: it earns nothing
         message = f"your notebook could not be read ({type(error).__name__}: {error})"
         tests = [TestResult(coursework.grade_id(cell), 0.0, coursework.cell_points(cell), False,
                             message)
                  for cell in solution.cells if coursework.cell_role(cell) == "test"]
-        return NotebookGrade(str(submission), name, tuple(tests), (message,),
+        return NotebookGrade(str(submission), name, tuple(tests), (message,), identity.flags,
                              answers=manual_answers(solution), option=is_option(solution),
-                             sandbox=kind)
+                             sandbox=kind, student_id=identity.student_id)
     # Hidden from the kernel: the solutions, the submission's own folder (it gets a copy), and
     # the grader's home, working folder and repository (hidden_paths adds those).
     walls = Sandbox(kind, limits or Limits(),
                     hidden_paths(solutions, solution_path.parent, submission.resolve().parent))
-    identity = identify(submission, notebook, name)
     world = coursework.student_world(None)
     if has_id_cell(solution):  # only then do the notebook's world and the student's id matter
         try:
@@ -316,21 +338,21 @@ def _grade_notebook(submission, notebook, solution, solution_path, timeout, kern
 
 
 def _grade_one(arguments):
-    submission, solutions, timeout, kernel_name, sandbox, limits = arguments
+    submission, solutions, timeout, kernel_name, sandbox, limits, class_list = arguments
     try:
         return grade_submission(submission, solutions, timeout=timeout, kernel_name=kernel_name,
-                                sandbox=sandbox, limits=limits)
+                                sandbox=sandbox, limits=limits, class_list=class_list)
     except Exception as error:  # one submission's grader failure must not stop the batch
         return _ungraded(submission, "", f"grading failed ({type(error).__name__}: {error})",
                          sandbox=sandbox)
 
 
 def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_name="python3",
-          sandbox="auto", limits=None):
+          sandbox="auto", limits=None, class_list=None):
     """Grade submissions, ``jobs`` at a time; return their :class:`NotebookGrade` in order.
 
-    ``sandbox`` and ``limits`` are :func:`grade_submission`'s; ``"auto"`` is settled once for
-    the batch.
+    ``sandbox``, ``limits`` and ``class_list`` are :func:`grade_submission`'s; ``"auto"`` is
+    settled once for the batch.
 
     Raises
     ------
@@ -347,8 +369,9 @@ def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_n
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
     kind, _ = choose_sandbox(sandbox)
-    work = [(str(path), str(solutions), timeout, kernel_name, kind, limits or Limits())
-            for path in submissions]
+    class_list = None if class_list is None else tuple(class_list)
+    work = [(str(path), str(solutions), timeout, kernel_name, kind, limits or Limits(),
+             class_list) for path in submissions]
     if jobs == 1 or len(work) <= 1:
         return [_grade_one(item) for item in work]
     import multiprocessing
@@ -365,162 +388,3 @@ def grade(submissions, solutions="solutions", *, timeout=300.0, jobs=1, kernel_n
 def _render_in_turn():
     """In a grading job's process: the kernels it starts draw both cameras in one process."""
     os.environ[PARALLEL_VARIABLE] = "0"
-
-
-# --- command line --------------------------------------------------------------------------------
-
-def _positive(text):
-    value = float(text)
-    if not value > 0:
-        raise ValueError(text)
-    return value
-
-
-def add_arguments(parser):
-    """Add the ``grade`` command's arguments to an argparse parser."""
-    parser.add_argument("submissions", nargs="*", metavar="SUBMISSION.ipynb",
-                        help="the students' notebooks")
-    parser.add_argument("--solutions", default="solutions",
-                        help="folder of solution notebooks (default: solutions)")
-    parser.add_argument("--out", help="write a CSV gradebook here, and feedback/ beside it")
-    parser.add_argument("--json", action="store_true", help="print the results as JSON")
-    parser.add_argument("--timeout", type=_positive, default=300.0,
-                        help="seconds one cell or test may run (default: 300)")
-    parser.add_argument("--jobs", type=int, default=1,
-                        help="submissions graded at once (default: 1)")
-    parser.add_argument("--kernel", default="python3", help="Jupyter kernel (default: python3)")
-    parser.add_argument("--similarity", type=float, default=0.7, metavar="SHARE",
-                        help="flag pairs sharing at least this share of their code, 0..1, in "
-                             "similarity.md beside the gradebook (default: 0.7)")
-    parser.add_argument("--manual", metavar="MARKS.csv",
-                        help="merge the written answers' marks (columns student, notebook, "
-                             "grade_id, points, comment)")
-    add_sandbox_arguments(parser)
-    merge.add_arguments(parser)
-
-
-def write_similarity(grades, solutions, folder, *, threshold=0.7):
-    """Write ``folder/similarity.md`` for the graded submissions; return a line saying what.
-
-    Without copydetect (an instructors' package) nothing is written and the line says so.
-    """
-    from ivrkit.grading.similarity import report_text, similarity_report
-
-    pairs = [(grade.submission, Path(solutions) / f"{grade.notebook}.ipynb") for grade in grades
-             if grade.graded and grade.notebook]
-    pairs = [(submission, solution) for submission, solution in pairs
-             if solution.is_file() and Path(submission).is_file()]
-    if not pairs:
-        return (f"no similarity report: neither the submissions nor their solution notebooks "
-                f"in {solutions} were found (pass --solutions)")
-    try:
-        matches = similarity_report(pairs, threshold=threshold)
-    except ImportError as error:
-        return f"no similarity report: {error}"
-    path = Path(folder) / "similarity.md"
-    _atomic_write(path, report_text(matches, threshold=threshold))
-    return f"wrote {path}: {len(matches)} pairs to review"
-
-
-def _summary(grades):
-    lines = []
-    for grade in grades:
-        if not grade.graded:
-            lines.append(f"{grade.submission}: NOT GRADED: {'; '.join(grade.notes)}")
-            continue
-        lines.append(f"{grade.submission} [{grade.notebook}, world {grade.world}]: "
-                     f"{grade.score:g} / {grade.max_score:g}")
-        lines += [f"    {test.name}: {test.message}" for test in grade.tests if not test.passed]
-        lines += [f"    flag: {flag}" for flag in grade.flags]
-    return "\n".join(lines)
-
-
-def run(args):
-    """Run ``python -m ivrkit grade``; return 0, or 1 if a submission could not be graded,
-    or 2 if the command itself cannot run as asked."""
-    if args.merge:
-        return run_merge(args)
-    if not args.submissions:
-        print("ivrkit grade: give the submissions to grade, or --merge JSON files",
-              file=sys.stderr)
-        return 2
-    if args.jobs < 1:
-        print(f"ivrkit grade: --jobs must be a positive integer, got {args.jobs}", file=sys.stderr)
-        return 2
-    if _broken_marks(args):  # told before hours of grading, not after
-        return 2
-    try:
-        limits, (kind, why) = limits_from(args), choose_sandbox(args.sandbox)
-    except (ValueError, SandboxError) as error:  # bad limits, or no bwrap for "bubblewrap"
-        print(f"ivrkit grade: {error}", file=sys.stderr)
-        return 2
-    print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
-    grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel, sandbox=kind, limits=limits)
-    return write_results(grades, args)
-
-
-def _broken_marks(args):
-    """True (and the error printed) if ``--manual`` names a marks file that cannot be merged."""
-    if not args.manual:
-        return False
-    try:
-        read_marks(args.manual)
-    except (OSError, ValueError) as error:
-        print(f"ivrkit grade: --manual: {error}", file=sys.stderr)
-        return True
-    return False
-
-
-def run_merge(args):
-    """``ivrkit grade --merge JSON ...``: the grades of many jobs, written as one run's."""
-    if args.submissions:
-        print("ivrkit grade: give either submissions to grade or --merge JSON files, not both",
-              file=sys.stderr)
-        return 2
-    if _broken_marks(args):
-        return 2
-    try:
-        grades = merge.read_grades(args.merge)
-    except ValueError as error:
-        print(f"ivrkit grade --merge: {error}", file=sys.stderr)
-        return 2
-    return write_results(grades, args)
-
-
-def write_results(grades, args):
-    """Write what a run produced: the marks merged, the gradebook, course totals, feedback and
-    similarity report (``--out``), JSON or a summary.
-
-    Grading and ``--merge`` both end here.
-    """
-    import json
-
-    if args.manual:
-        try:
-            grades = apply_marks(grades, args.manual)
-        except ValueError as error:  # keep the grading; write no gradebook half-marked
-            kept = Path(args.out or "grades.csv").with_suffix(".unmarked.json")
-            _atomic_write(kept, json.dumps([g.to_dict() for g in grades], indent=1))
-            print(f"ivrkit grade: --manual: {error}\nThe grades are kept in {kept}; fix the "
-                  f"marks file and merge them with: python -m ivrkit grade --merge {kept} "
-                  f"--manual {args.manual} --out {args.out or 'grades.csv'}", file=sys.stderr)
-            return 2
-    if args.out:
-        write_gradebook(grades, args.out)
-        write_students(grades, Path(args.out).parent / "students.csv")
-        written = write_feedback(grades, Path(args.out).parent / "feedback")
-        print(f"wrote {args.out} and {len(written)} feedback files in "
-              f"{Path(args.out).parent / 'feedback'}", file=sys.stderr)
-        print(write_similarity(grades, args.solutions, Path(args.out).parent,
-                               threshold=args.similarity), file=sys.stderr)
-    if args.json:
-        print(json.dumps([grade.to_dict() for grade in grades], indent=1))
-    else:
-        print(_summary(grades))
-    open_ = sum(grade.sandbox == "none" for grade in grades)
-    if open_:
-        print(f"ivrkit grade: WARNING: {open_} of {len(grades)} submissions were graded without "
-              f"a sandbox (the gradebook's sandbox column says which): their code could read "
-              f"what this user can, the solutions included", file=sys.stderr)
-    return 0 if all(grade.graded for grade in grades) else 1

@@ -1,22 +1,37 @@
 """Whose submission it is, and so which world it is graded in, found without running it.
 
-A student's id can come from four places; the grader reads them all, statically (no student
+A student's id can come from five places; the grader reads them all, statically (no student
 code runs first), and takes the first of, in this order:
 
 1. ``metadata`` — the notebook's ``metadata.ivrkit.student_id`` (written by whoever hands the
    student a notebook of their own, e.g. a class's student kits);
 2. ``nbgrader folder`` — ``.../submitted/<id>/<assignment>/<NN_name>.ipynb`` (nbgrader's
    exchange puts each student's files there), or ``.../submitted/<id>/<NN_name>.ipynb``;
-3. ``file name`` — ``<id>_<NN_name>.ipynb`` (how a learning platform names downloads);
-4. ``id cell`` — the literal the notebook's id cell gives: ``STUDENT_ID = "s1234567"``.
+3. ``file name`` — the id in the file's name, as learning platforms name downloads
+   (:func:`ids_in_name`): ``s1234567_03_angle_estimation.ipynb``, Blackboard's
+   ``Coursework_s1234567_attempt_2027-03-01-12-00-00_03_angle_estimation.ipynb``, Moodle's
+   ``Ann Lee_4242_assignsubmission_file_s1234567_03_angle_estimation.ipynb``, Canvas's
+   ``lee_s1234567_123456_7890_03_angle_estimation.ipynb``, copies ``... (1).ipynb``;
+4. ``folder`` — with a class list only, a listed id in the name of the file's folder
+   (``class/s1234567/03_angle_estimation.ipynb``);
+5. ``id cell`` — the literal the notebook's id cell gives: ``STUDENT_ID = "s1234567"``.
 
-No id at all: the submission is graded in the original world, and flagged. Ids that disagree:
-graded under the first (the metadata's, where there is one), and flagged with all of them.
+With a class list (:func:`ivrkit.coursework.worlds.read_class_list`), an id is one the list
+holds, found wherever it stands in the name, whatever its case; an id that is not on the list
+is flagged and ignored, and a submission with no listed id at all is *kept apart*
+(``Identity.kept_apart``): flagged and not graded, never graded as someone the file name made
+up. Without a class list, a name's id is its one token of letters and digits with at least one
+of each (``s1234567``; dates, attempt stamps and platform numbers are digits only, names and
+words letters only), or the whole of a one-token prefix (``ann_03_angle_estimation.ipynb``);
+a name with two such tokens is ambiguous, flagged, and gives no id. No id at all: the
+submission is graded in the original world, and flagged. Ids that disagree: graded under the
+first (the metadata's, where there is one), and flagged with all of them.
 
 >>> identify("submitted/s1/03_x/03_x.ipynb", {"metadata": {}, "cells": []}, "03_x").student_id
 's1'
 """
 
+import functools
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +39,10 @@ from pathlib import Path
 from ivrkit.coursework.worlds import ID_PATTERN, binds_id, id_in_source
 
 #: The places an id is read from, first first.
-SOURCES = ("metadata", "nbgrader folder", "file name", "id cell")
+SOURCES = ("metadata", "nbgrader folder", "file name", "folder", "id cell")
+# What separates the parts of a platform's file name.
+_SEPARATOR = re.compile(r"[\s_.,;+@()\[\]{}-]+")
+_LETTER, _DIGIT = re.compile(r"[A-Za-z]"), re.compile(r"[0-9]")
 
 
 @dataclass(frozen=True)
@@ -40,13 +58,18 @@ class Identity:
     found : tuple of (str, str)
         Every ``(source, id)`` found, in :data:`SOURCES` order.
     flags : tuple of str
-        What the instructor should know: no id, ids that disagree, ids that are not ids.
+        What the instructor should know: no id, ids that disagree, ids that are not ids or
+        not on the class list.
+    kept_apart : bool
+        True when a class list was given and the submission names none of its ids: it is not
+        graded (as no one, it cannot be credited to anyone).
     """
 
     student_id: str | None
     source: str
     found: tuple = ()
     flags: tuple = ()
+    kept_apart: bool = False
 
 
 def _from_metadata(notebook):
@@ -64,13 +87,68 @@ def _from_folder(path):
     return None
 
 
-def _from_name(path, notebook_name):
-    stem = Path(path).stem
-    if notebook_name and stem != notebook_name and stem.endswith(notebook_name):
-        prefix = stem[:-len(notebook_name)]
-        if prefix[-1:] in "_-. " and prefix.rstrip("_-. "):
-            return prefix.rstrip("_-. ")
-    return None
+def _without_notebook(stem, notebook_name):
+    """The file name's stem with the notebook's name cut out: what the platform added."""
+    match = re.search(rf"(^|[_\-. ]){re.escape(notebook_name)}($|[_\-. ])", stem)
+    if not notebook_name or match is None:
+        return stem, ""
+    return stem[:match.start()], stem[match.end():]
+
+
+@functools.lru_cache(maxsize=8)
+def _listed_pattern(class_list):
+    ids = sorted(class_list, key=len, reverse=True)
+    return re.compile(r"(?<![A-Za-z0-9])(" + "|".join(map(re.escape, ids)) + r")(?![A-Za-z0-9])",
+                      re.IGNORECASE)
+
+
+def _listed(text, class_list):
+    """The class list's ids that ``text`` contains, as the list spells them, in list order."""
+    if not class_list:
+        return []
+    by_case = {student.casefold(): student for student in class_list}
+    seen = {by_case[match.group(1).casefold()]
+            for match in _listed_pattern(tuple(class_list)).finditer(text)}
+    return [student for student in class_list if student in seen]
+
+
+def ids_in_name(path, notebook_name, class_list=None):
+    """Return the student ids a submission's file name holds (more than one: ambiguous).
+
+    Parameters
+    ----------
+    path : str or Path
+        The submission's file.
+    notebook_name : str
+        The solution notebook it matches, cut out of the name first.
+    class_list : sequence of str, optional
+        The class's ids; then only those count, wherever they stand and whatever their case.
+
+    Returns
+    -------
+    list of str
+
+    >>> ids_in_name("Coursework_s1000001_attempt_2027-03-01-12-00-00_01_motion.ipynb",
+    ...             "01_motion")
+    ['s1000001']
+    >>> ids_in_name("lee_S1000001_123456_7890_01_motion (1).ipynb", "01_motion", ["s1000001"])
+    ['s1000001']
+    >>> ids_in_name("ann_01_motion.ipynb", "01_motion"), ids_in_name("01_motion (1).ipynb",
+    ...                                                              "01_motion")
+    (['ann'], [])
+    """
+    before, after = _without_notebook(Path(path).stem, notebook_name)
+    if class_list is not None:
+        return _listed(f"{before} {after}", class_list)
+    tokens = [token for token in _SEPARATOR.split(f"{before} {after}") if token]
+    mixed = list(dict.fromkeys(token for token in tokens if ID_PATTERN.fullmatch(token)
+                               and _LETTER.search(token) and _DIGIT.search(token)))
+    if mixed:
+        return mixed
+    whole = before.rstrip("_-. ")
+    if whole and not _SEPARATOR.search(whole) and ID_PATTERN.fullmatch(whole):
+        return [whole]
+    return []
 
 
 def _from_cell(notebook):
@@ -80,7 +158,31 @@ def _from_cell(notebook):
     return None
 
 
-def identify(path, notebook, notebook_name):
+def _one(source, values, class_list, flags):
+    """The id a source gives, or None; what is wrong with it goes into ``flags``."""
+    values = [value for value in values if value not in (None, "")]
+    if len(values) > 1:
+        flags.append(f"the {source} holds several possible ids {values}; none is taken from it"
+                     + ("" if class_list is not None else " (give --class-list ids.txt)"))
+        return None
+    if not values:
+        return None
+    value = values[0]
+    if not isinstance(value, str) or not ID_PATTERN.fullmatch(value.strip()):
+        flags.append(f"the {source} gives {value!r}, which is not a student id; ignored")
+        return None
+    value = value.strip()
+    if class_list is not None:
+        listed = _listed(value, class_list)
+        if listed != [value] and [s.casefold() for s in listed] != [value.casefold()]:
+            flags.append(f"the {source} gives {value!r}, which is not on the class list; "
+                         f"ignored")
+            return None
+        return listed[0]
+    return value
+
+
+def identify(path, notebook, notebook_name, *, class_list=None):
     """Return the :class:`Identity` of a submission, read from its path and cells.
 
     Parameters
@@ -91,6 +193,9 @@ def identify(path, notebook, notebook_name):
         Its contents (only read).
     notebook_name : str
         The solution notebook it matches, e.g. ``"05_forward_kinematics"``.
+    class_list : sequence of str, optional
+        The class's ids (``--class-list``): only those are ids, and a submission that names
+        none is kept apart.
 
     Returns
     -------
@@ -102,19 +207,31 @@ def identify(path, notebook, notebook_name):
     ('s1', ("the submission names different student ids: metadata 's1', file name 's2'; graded as 's1' (the metadata's)",))
     >>> identify("05_fk.ipynb", {"cells": []}, "05_fk").flags
     ('no student id found (metadata ivrkit.student_id, submitted/<id>/ folder, <id>_05_fk.ipynb or the STUDENT_ID cell): graded in the original world',)
+    >>> identify("odd/05_fk (1).ipynb", {"cells": []}, "05_fk", class_list=["s1"]).kept_apart
+    True
     """
-    readers = (lambda: _from_metadata(notebook), lambda: _from_folder(path),
-               lambda: _from_name(path, notebook_name), lambda: _from_cell(notebook))
+    if class_list is not None:
+        class_list = tuple(class_list)
+    folder = Path(path).parent.name
+    readers = {
+        "metadata": lambda: [_from_metadata(notebook)],
+        "nbgrader folder": lambda: [_from_folder(path)],
+        "file name": lambda: ids_in_name(path, notebook_name, class_list),
+        "folder": lambda: _listed(folder, class_list) if class_list is not None else [],
+        "id cell": lambda: [_from_cell(notebook)],
+    }
     found, flags = [], []
-    for source, read in zip(SOURCES, readers):
-        value = read()
-        if value is None or value == "":
-            continue
-        if isinstance(value, str) and ID_PATTERN.fullmatch(value.strip()):
-            found.append((source, value.strip()))
-        else:
-            flags.append(f"the {source} gives {value!r}, which is not a student id; ignored")
+    for source in SOURCES:
+        value = _one(source, readers[source](), class_list, flags)
+        if value is not None:
+            found.append((source, value))
     if not found:
+        if class_list is not None:
+            flags.append(f"no student id of the class list found (metadata ivrkit.student_id, "
+                         f"submitted/<id>/ folder, the file or folder name, the STUDENT_ID "
+                         f"cell): kept apart, not graded; name the file "
+                         f"<id>_{notebook_name}.ipynb and grade it again")
+            return Identity(None, "none", (), tuple(flags), kept_apart=True)
         flags.append(f"no student id found (metadata ivrkit.student_id, submitted/<id>/ folder, "
                      f"<id>_{notebook_name}.ipynb or the STUDENT_ID cell): graded in the "
                      f"original world")

@@ -3,16 +3,19 @@
 A solution notebook's written answers are cells in nbgrader's schema that are both a solution
 and graded (``"solution": true, "grade": true``, with ``points``). The grader cannot mark them:
 each becomes a :class:`ManualMark`, *pending* until the instructor's marks are merged from a CSV
-file (``python -m ivrkit grade ... --manual marks.csv``) with the columns
+file (``python -m ivrkit grade ... --manual marks.csv``, or onto the last grading without
+running it again: ``python -m ivrkit grade --from grades/ --manual marks.csv``) with the columns
 
     student,notebook,grade_id,points,comment
+    s1234567,03_angle_estimation,answer_angle_range,1.5,"right range, no reason given"
 
-one row per answer marked (``comment`` may be empty). The student is the part of the
-submission's file name before the notebook's name (``s1234_03_angle_estimation.ipynb`` ->
-``s1234``), or the submission's folder when the file is named as the notebook
-(``s1234/03_angle_estimation.ipynb``); the gradebook's ``student`` column shows it. Every row is
-checked before anything is merged: a bad row raises a ``ValueError`` naming its row and column,
-and nothing is half-merged.
+one row per answer marked (``comment`` may be empty). ``student`` is the id the grader found
+(the gradebook's ``student`` column); ``notebook`` the solution notebook's name or its number
+(``03`` or ``3`` for ``03_angle_estimation``); ``grade_id`` a written answer's (the marks table
+at the top of each solution notebook lists them, and :func:`check_marks`'s errors do). Every row
+is checked before anything is merged, and before any grading starts (:func:`check_marks`): a bad
+row raises a ``ValueError`` naming its row and column and what it may be, and nothing is
+half-merged.
 
 >>> import nbformat
 >>> cell = nbformat.v4.new_markdown_cell("### BEGIN SOLUTION\\nBecause.\\n### END SOLUTION")
@@ -84,23 +87,6 @@ def manual_answers(solution):
     return tuple(answers)
 
 
-def student_of(submission, notebook):
-    """Return the student a submission belongs to.
-
-    >>> student_of("submitted/s1234_03_angle_estimation.ipynb", "03_angle_estimation")
-    's1234'
-    >>> student_of("submitted/s1234/03_angle_estimation.ipynb", "03_angle_estimation")
-    's1234'
-    """
-    path = Path(submission)
-    stem = path.stem
-    if notebook and stem.endswith(notebook):
-        prefix = stem[:-len(notebook)].rstrip("_-. ")
-        if prefix:
-            return prefix
-    return path.parent.name or stem
-
-
 def read_marks(path):
     """Read and check an instructor's marks file.
 
@@ -150,8 +136,78 @@ def read_marks(path):
     return marks
 
 
-def apply_marks(grades, path):
-    """Return ``grades`` with the marks of ``path`` merged into their written answers.
+def check_marks(marks, course, *, handed_in=None, class_list=None, path="marks"):
+    """Check marks against the course before any grading; return them with full notebook names.
+
+    Parameters
+    ----------
+    marks : dict
+        What :func:`read_marks` returned.
+    course : ivrkit.grading.course.Course
+        The course (:func:`ivrkit.grading.course.read_course`): its notebooks' written answers
+        and their points.
+    handed_in : set of (str, str), optional
+        ``(student, notebook)`` of every submission to be graded; a row naming another is
+        refused.
+    class_list : sequence of str, optional
+        The class's ids; a row naming another student is refused.
+    path : str or Path
+        The marks file, for the messages.
+
+    Returns
+    -------
+    dict
+        As ``marks``, keyed by ``(student, full notebook name, grade_id)``.
+
+    Raises
+    ------
+    ValueError
+        Naming the row and column: a notebook the course does not have (with the notebooks'
+        names), a ``grade_id`` that is not one of its written answers (with theirs), points
+        above the answer's, a student not on the class list or without that submission, a row
+        that repeats another once the notebook is named in full.
+
+    >>> from ivrkit.grading.course import Course, CourseNotebook
+    >>> course = Course((CourseNotebook("03_angles", False, (), (("answer_range", 2.0),)),))
+    >>> check_marks({("s1", "03", "answer_range"): (2.0, "", 2)}, course)
+    {('s1', '03_angles', 'answer_range'): (2.0, '', 2)}
+    >>> check_marks({("s1", "03", "answer_rnage"): (2.0, "", 2)}, course)
+    Traceback (most recent call last):
+    ...
+    ValueError: marks, row 2, column grade_id: 03_angles has no written answer 'answer_rnage'; its written answers are answer_range
+    """
+    checked = {}
+    for (student, name, gid), (points, comment, row) in marks.items():
+        where = f"{path}, row {row}"
+        try:
+            notebook = course.find(name)
+        except ValueError as error:
+            raise ValueError(f"{where}, column notebook: {error}") from None
+        answers = dict(notebook.answers)
+        if gid not in answers:
+            listed = ", ".join(answers) or "none (it has no written answers)"
+            raise ValueError(f"{where}, column grade_id: {notebook.name} has no written answer "
+                             f"{gid!r}; its written answers are {listed}")
+        if points > answers[gid]:
+            raise ValueError(f"{where}, column points: {gid} is worth at most "
+                             f"{answers[gid]:g}, got {points:g}")
+        if class_list is not None and student not in class_list:
+            raise ValueError(f"{where}, column student: {student!r} is not on the class list")
+        if handed_in is not None and (student, notebook.name) not in handed_in:
+            who = sorted(s for s, n in handed_in if n == notebook.name)
+            raise ValueError(f"{where}, column student: no submission of {notebook.name} by "
+                             f"{student!r} is graded (the students whose {notebook.name} is: "
+                             f"{', '.join(who[:20]) or 'none'}{' ...' if len(who) > 20 else ''})")
+        key = (student, notebook.name, gid)
+        if key in checked:
+            raise ValueError(f"{where}: {student}'s {gid} in {notebook.name} is marked twice "
+                             f"(also in row {checked[key][2]})")
+        checked[key] = (points, comment, row)
+    return checked
+
+
+def apply_marks(grades, marks):
+    """Return ``grades`` with the marks merged into their written answers.
 
     Every row must name a graded submission's answer, with at most its points; otherwise a
     ``ValueError`` names the row, and no grade is changed.
@@ -159,14 +215,16 @@ def apply_marks(grades, path):
     Parameters
     ----------
     grades : list of NotebookGrade
-    path : str or Path
-        The marks file (see :func:`read_marks`).
+    marks : str or Path or dict
+        The marks file (see :func:`read_marks`), or what :func:`read_marks` or
+        :func:`check_marks` returned.
 
     Returns
     -------
     list of NotebookGrade
     """
-    marks = read_marks(path)
+    path = marks if not isinstance(marks, dict) else "marks"
+    marks = read_marks(marks) if not isinstance(marks, dict) else marks
     answers = {}
     for index, grade in enumerate(grades):
         for answer in grade.answers:

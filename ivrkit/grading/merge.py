@@ -9,6 +9,13 @@ feedback files that one ``ivrkit grade ... --out`` run over all the submissions 
 Every file is checked before anything is written: a file that is empty (its job failed), not
 JSON, or not a list of grades is refused, naming it; so is a submission graded twice, and two
 grades of one notebook against different tests (machines with different ``solutions/``).
+
+Every run that writes a gradebook keeps its grades beside it, in ``grades.json``
+(:data:`SAVED`, :func:`saved_text`): the grades as graded (written answers pending), the course
+(:class:`ivrkit.grading.course.Course`) and the class list they were graded for. ``ivrkit grade
+--from grades/ --manual marks.csv`` reads it back (:func:`read_saved`) and writes the gradebook,
+the course totals and the feedback again with the marks merged, without running any kernel;
+marked again with a corrected ``marks.csv``, it starts from the same grades.
 """
 
 import json
@@ -16,7 +23,10 @@ import math
 import os
 from pathlib import Path
 
+from dataclasses import dataclass
+
 from ivrkit.coursework import TestResult
+from ivrkit.grading.course import Course
 from ivrkit.grading.manual import ManualMark
 from ivrkit.grading.report import NotebookGrade
 
@@ -101,6 +111,8 @@ def _read(path):
         data = json.loads(text)
     except json.JSONDecodeError as error:
         raise ValueError(f"{path} is not JSON ({error.msg} at line {error.lineno})") from None
+    if isinstance(data, dict) and data.get("format") == FORMAT:
+        data = data.get("grades")
     if not isinstance(data, list):
         raise ValueError(f"{path} must hold a list of grades, as `ivrkit grade --json` prints, "
                          f"got a {type(data).__name__}")
@@ -154,8 +166,105 @@ def read_grades(paths):
     return sorted(grades, key=lambda grade: grade.submission)
 
 
+#: The file beside the gradebook that keeps a run's grades, course and class list.
+SAVED = "grades.json"
+#: What ``grades.json`` says it is.
+FORMAT = "ivrkit grades 1"
+
+
+@dataclass(frozen=True)
+class Saved:
+    """A run's grades as ``grades.json`` keeps them (:func:`read_saved`)."""
+
+    grades: list
+    course: Course
+    class_list: tuple | None
+    gradebook: str
+    solutions: str
+
+
+def saved_text(grades, course, *, class_list=None, gradebook="gradebook.csv", solutions=""):
+    """Return ``grades.json``: the grades as graded, the course and the class list, as JSON.
+
+    >>> from ivrkit.grading.course import CourseNotebook
+    >>> text = saved_text([], Course((CourseNotebook("01_a", False, (("t", 1.0),)),)))
+    >>> json.loads(text)["course"]
+    [{'notebook': '01_a', 'option': False, 'tests': [['t', 1.0]], 'answers': []}]
+    """
+    return json.dumps({"format": FORMAT, "gradebook": str(gradebook), "solutions": str(solutions),
+                       "class_list": None if class_list is None else list(class_list),
+                       "course": course.to_dict(), "grades": [g.to_dict() for g in grades]},
+                      indent=1)
+
+
+def read_saved(path):
+    """Read the grades a run kept: ``path`` is ``grades.json`` or the folder that holds it.
+
+    Returns
+    -------
+    Saved
+
+    Raises
+    ------
+    ValueError
+        If there is no such file, or it is not what :func:`saved_text` writes; the message
+        names it.
+
+    >>> read_saved("no/such/folder")
+    Traceback (most recent call last):
+    ...
+    ValueError: --from: no/such/folder/grades.json does not exist (an `ivrkit grade ... --out no/such/folder/gradebook.csv` run writes it)
+    """
+    path = Path(path)
+    if path.suffix != ".json":
+        path = path / SAVED
+    if not path.is_file():
+        raise ValueError(f"--from: {path} does not exist (an `ivrkit grade ... --out "
+                         f"{path.parent / 'gradebook.csv'}` run writes it)")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"--from: {path} cannot be read ({error})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"--from: {path} is not the grades.json an `ivrkit grade --out` run "
+                         f"writes (no \"format\": {FORMAT!r})")
+    try:
+        course = Course.from_dict(data["course"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"--from: {path}: its course cannot be read ({error!r})") from None
+    class_list = data.get("class_list")
+    return Saved(_read(path), course, None if class_list is None else tuple(class_list),
+                 str(data.get("gradebook") or "gradebook.csv"), str(data.get("solutions") or ""))
+
+
+def check_course(grades, course, solutions):
+    """Check that the grades were graded against ``course``'s notebooks and tests.
+
+    Raises
+    ------
+    ValueError
+        Naming the first grade whose notebook the course does not have, or whose tests differ.
+    """
+    notebooks = {notebook.name: notebook for notebook in course.notebooks}
+    for grade in grades:
+        if not grade.graded or not grade.notebook:
+            continue
+        notebook = notebooks.get(grade.notebook)
+        tests = tuple((test.name, test.max_points) for test in grade.tests)
+        if notebook is None or (grade.tests and tests != notebook.tests):
+            raise ValueError(f"{grade.submission} was graded against {grade.notebook}'s tests "
+                             f"{list(tests)}, which the solutions in {solutions} "
+                             + ("do not have" if notebook is None else
+                                f"give as {list(notebook.tests)}")
+                             + "; pass the --solutions the grading used")
+
+
 def add_arguments(parser):
-    """Add ``--merge JSON ...`` to the ``grade`` command's argparse parser."""
+    """Add ``--merge JSON ...`` and ``--from FOLDER`` to the ``grade`` command's parser."""
+    parser.add_argument("--from", dest="from_folder", metavar="FOLDER",
+                        help="instead of grading, read the grades the last `--out FOLDER/...` "
+                             "run kept in FOLDER/grades.json, merge --manual's marks and write "
+                             "the gradebook, course totals and feedback again (no kernel runs)")
     parser.add_argument("--merge", nargs="+", metavar="JSON",
                         help="instead of grading, read the grades that `ivrkit grade --json` "
                              "jobs printed into these files, and write them as one run would")

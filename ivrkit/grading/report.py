@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ivrkit.coursework import TestResult
-from ivrkit.grading.manual import ManualMark, student_of
+from ivrkit.grading.manual import ManualMark
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,8 @@ class NotebookGrade:
     ``score``/``max_score`` count the auto-graded tests; ``manual_score`` the written answers
     marked so far (:mod:`ivrkit.grading.manual`), ``total`` both. ``option`` is True for a
     notebook that is one of the options (its solution's metadata says ``"ivrkit": {"option":
-    true}``): a student's course total counts the best of their options (:func:`students_text`).
+    true}``): a student's course total counts the best of their options
+    (:func:`ivrkit.grading.course.course_totals`).
     ``sandbox`` says where its kernel ran: ``"bubblewrap"``, or ``"none"`` (as the grader's
     user, with all that user can reach; see :mod:`ivrkit.grading.sandbox`).
     ``student_id`` is the id the grader found (:mod:`ivrkit.grading.identity`), None when
@@ -52,8 +53,8 @@ class NotebookGrade:
 
     @property
     def student(self):
-        """The student: the id the grader found, else from the submission's file or folder."""
-        return self.student_id or student_of(self.submission, self.notebook)
+        """The student: the id the grader found (:mod:`ivrkit.grading.identity`), else ``""``."""
+        return self.student_id or ""
 
     @property
     def score(self):
@@ -146,19 +147,20 @@ TOTALS = ("score", "max_score", "manual_score", "manual_max", "pending", "total"
 def gradebook_text(grades):
     """Return the CSV gradebook: a row a submission, a column a test or written answer, then
     the totals: auto-graded (``score``), written answers marked (``manual_score``, ``pending``
-    still to mark) and both (``total``).
+    still to mark) and both (``total``); then where it ran, in which world, and its ``flags``
+    for the instructor to review (`` | ``-separated).
 
     >>> grade = NotebookGrade("s1_01_x.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),),
     ...                       answers=(ManualMark("answer_b", 2.0),))
     >>> print(gradebook_text([grade]).strip())
-    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox,world,world_key
-    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4,none,,
+    submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox,world,world_key,flags
+    s1_01_x.ipynb,,01_x,1,pending,1,2,0,2,1,1,4,none,,
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["submission", "student", "notebook", *columns, *TOTALS, "sandbox", "world",
-                     "world_key"])
+                     "world_key", "flags"])
     for grade in grades:
         points = {f"{grade.notebook}:{test.name}": f"{test.points:g}" for test in grade.tests}
         points |= {f"{grade.notebook}:{answer.name}":
@@ -167,56 +169,8 @@ def gradebook_text(grades):
         totals = [f"{getattr(grade, name):g}" for name in TOTALS]
         writer.writerow([grade.submission, grade.student, grade.notebook,
                          *(points.get(column, "") for column in columns), *totals,
-                         grade.sandbox, grade.world, grade.world_key])
+                         grade.sandbox, grade.world, grade.world_key, " | ".join(grade.flags)])
     return out.getvalue()
-
-
-def students_text(grades):
-    """Return the course totals as CSV: a row a student, every notebook's total, then the
-    required notebooks' sum, the best option and the course total.
-
-    The course counts every required notebook and the best one of the options, as the original
-    assignment did ("perform ONE of"): a student who did two options keeps the better.
-
-    >>> def nb(student, notebook, points, option=False):
-    ...     test = TestResult("t", points, 10.0, points == 10, "")
-    ...     return NotebookGrade(f"{student}_{notebook}.ipynb", notebook, (test,), option=option)
-    >>> grades = [nb("s1", "01_a", 8), nb("s1", "07_x", 4, True), nb("s1", "08_y", 9, True)]
-    >>> print(students_text(grades).strip())
-    student,01_a,07_x,08_y,required,required_max,best_option,option_points,option_max,total,total_max,pending
-    s1,8,4,9,8,10,08_y,9,10,17,20,0
-    """
-    notebooks = sorted({grade.notebook for grade in grades if grade.graded})
-    options = {grade.notebook for grade in grades if grade.option}
-    maxima = {}
-    for grade in grades:
-        maxima[grade.notebook] = max(maxima.get(grade.notebook, 0.0), grade.total_max)
-    by_student = {}
-    for grade in grades:
-        if grade.graded:
-            by_student.setdefault(grade.student, {})[grade.notebook] = grade
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["student", *notebooks, "required", "required_max", "best_option",
-                     "option_points", "option_max", "total", "total_max", "pending"])
-    required = [name for name in notebooks if name not in options]
-    required_max = sum(maxima[name] for name in required)
-    option_max = max((maxima[name] for name in options), default=0.0)
-    for student, mine in sorted(by_student.items()):
-        done = sum(mine[name].total for name in required if name in mine)
-        tried = [(mine[name].total, name) for name in sorted(options) if name in mine]
-        best_points, best = max(tried, default=(0.0, ""))
-        pending = sum(grade.pending for grade in mine.values())
-        writer.writerow([student, *(f"{mine[n].total:g}" if n in mine else "" for n in notebooks),
-                         f"{done:g}", f"{required_max:g}", best, f"{best_points:g}",
-                         f"{option_max:g}", f"{done + best_points:g}",
-                         f"{required_max + option_max:g}", pending])
-    return out.getvalue()
-
-
-def write_students(grades, path):
-    """Write the course totals (:func:`students_text`) to ``path`` atomically."""
-    _atomic_write(path, students_text(grades))
 
 
 def write_gradebook(grades, path):
