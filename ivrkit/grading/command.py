@@ -14,7 +14,7 @@ Three ways in, one way out (:func:`write_results`):
   ``FOLDER/grades.json``, with ``--manual``'s marks merged: no kernel runs.
 
 Every run with ``--out`` writes, beside the gradebook: ``students.csv`` (the course totals,
-:mod:`ivrkit.grading.course`), ``feedback/`` (a file a submission and a file a student),
+:mod:`ivrkit.grading.course`), ``feedback/`` (a file a graded submission and a file a student),
 ``similarity.md`` and ``grades.json`` (the grades as graded, for ``--from``).
 """
 
@@ -263,7 +263,9 @@ def write_results(grades, args, course, *, class_list=None, marks=None, save=Tru
     if folder is not None:
         write_gradebook(grades, args.out)
         students = write_course(grades, course, folder, class_list=class_list)
-        written = write_feedback(grades, folder / "feedback")
+        # feedback for what was graded: the rest (no solution matched, kept apart, the grader
+        # failed) is the instructor's to settle, in the gradebook and the summary
+        written = write_feedback([grade for grade in grades if grade.graded], folder / "feedback")
         print(f"wrote {args.out}, {folder / 'students.csv'} ({students} students, out of "
               f"{course.total_max:g} each) and {len(written) + students} feedback files in "
               f"{folder / 'feedback'}", file=sys.stderr)

@@ -369,8 +369,8 @@ def course_feedback_text(total, course):
     if total.missing:
         lines += [f"Not handed in, counted as 0: {', '.join(total.missing)}.", ""]
     if total.pending:
-        lines += [f"{total.pending} written answers are not marked yet: the total will rise by "
-                  f"what they earn.", ""]
+        lines += [f"Written answers not marked yet: {total.pending}; the total will rise by what "
+                  f"they earn.", ""]
     return "\n".join(lines)
 
 

@@ -225,6 +225,11 @@ def identify(path, notebook, notebook_name, *, class_list=None):
         value = _one(source, readers[source](), class_list, flags)
         if value is not None:
             found.append((source, value))
+        elif source == "file name" and class_list is not None:  # what would have been taken
+            unlisted = ids_in_name(path, notebook_name)
+            if unlisted and len(unlisted) <= 3:
+                flags.append(f"the file name gives {', '.join(map(repr, unlisted))}, which is "
+                             f"not on the class list; ignored")
     if not found:
         if class_list is not None:
             flags.append(f"no student id of the class list found (metadata ivrkit.student_id, "

@@ -151,10 +151,11 @@ def gradebook_text(grades):
     for the instructor to review (`` | ``-separated).
 
     >>> grade = NotebookGrade("s1_01_x.ipynb", "01_x", (TestResult("test_a", 1, 2, False, "no"),),
-    ...                       answers=(ManualMark("answer_b", 2.0),))
+    ...                       flags=("starts threads: 'Thread('",),
+    ...                       answers=(ManualMark("answer_b", 2.0),), student_id="s1")
     >>> print(gradebook_text([grade]).strip())
     submission,student,notebook,01_x:test_a,01_x:answer_b,score,max_score,manual_score,manual_max,pending,total,total_max,sandbox,world,world_key,flags
-    s1_01_x.ipynb,,01_x,1,pending,1,2,0,2,1,1,4,none,,
+    s1_01_x.ipynb,s1,01_x,1,pending,1,2,0,2,1,1,4,none,,,starts threads: 'Thread('
     """
     columns = gradebook_columns(grades)
     out = io.StringIO()

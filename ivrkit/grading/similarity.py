@@ -210,10 +210,16 @@ def similarity_report(submissions, *, threshold=THRESHOLD):
 
 
 def report_text(matches, *, threshold=THRESHOLD):
-    """Return the similarity report as Markdown.
+    """Return the similarity report as Markdown: a summary table (pair, notebook, share),
+    then each pair's matching lines.
 
     >>> print(report_text([]).splitlines()[2])
     No two submissions, and no submission and the kit's reference, share 70 % of their code.
+    >>> match = Match("01_x", "s1_01_x.ipynb", "s2_01_x.ipynb", (0.9, 0.8), [])
+    >>> print("\\n".join(report_text([match]).splitlines()[4:7]))
+    | pair | notebook | share |
+    |---|---|---|
+    | `s1_01_x.ipynb` and `s2_01_x.ipynb` | 01_x | 90 % / 80 % |
     """
     lines = ["# Similarity report", "",
              f"No two submissions, and no submission and the kit's reference, share "
@@ -222,6 +228,13 @@ def report_text(matches, *, threshold=THRESHOLD):
              f"(winnowing fingerprints, names and literals normalised). These are flags to "
              f"review, not verdicts: short exercises can be solved alike honestly.".replace(
                  "%", " %"), ""]
+    if matches:  # the summary first: one line a pair, the passages after
+        lines += ["| pair | notebook | share |", "|---|---|---|"]
+        lines += [f"| `{match.first}` and `{match.second}` | {match.notebook} | "
+                  f"{match.similarity[0]:.0%} / {match.similarity[1]:.0%} |".replace("%", " %")
+                  for match in matches]
+        lines += ["", "The share is of the first's code and of the second's. The matching "
+                  "lines of each pair follow.", ""]
     for match in matches:
         lines += [f"## {match.notebook}: `{match.first}` and `{match.second}`", "",
                   f"Shared: {match.similarity[0]:.0%} of the first, {match.similarity[1]:.0%} "

@@ -20,7 +20,8 @@ TOY_SOLUTIONS = ROOT / "tests" / "fixtures" / "solutions"
 def grades():
     test = Result("test_a", 1.0, 1.0, True, "passed")
     return [NotebookGrade(f"class/{student}_01_toy.ipynb", "01_toy", (test,),
-                          answers=(ManualMark("answer_why", 2.0), ManualMark("answer_how", 3.0)))
+                          answers=(ManualMark("answer_why", 2.0), ManualMark("answer_how", 3.0)),
+                          student_id=student)
             for student in ("s1", "s2")]
 
 
@@ -93,16 +94,20 @@ def test_grade_command_merges_marks_into_the_gradebook(tmp_path, capsys):
 
 
 def test_the_course_total_counts_the_best_option():
-    def grade(student, notebook, points, option=False):
+    def grade(student, notebook, points):
         test = Result("t", points, 10.0, points == 10.0, "")
-        return NotebookGrade(f"{student}_{notebook}.ipynb", notebook, (test,), option=option)
+        return NotebookGrade(f"{student}_{notebook}.ipynb", notebook, (test,), student_id=student)
 
-    from ivrkit.grading.report import students_text
+    from ivrkit.grading.course import Course, CourseNotebook, students_text
 
-    grades = [grade("s1", "01_a", 10.0), grade("s1", "07_x", 3.0, True),
-              grade("s1", "08_y", 7.0, True), grade("s2", "01_a", 5.0),
-              grade("s2", "09_z", 10.0, True)]
-    rows = {row["student"]: row for row in csv.DictReader(io.StringIO(students_text(grades)))}
+    course = Course((CourseNotebook("01_a", False, (("t", 10.0),)),
+                     *(CourseNotebook(name, True, (("t", 10.0),))
+                       for name in ("07_x", "08_y", "09_z"))))
+    grades = [grade("s1", "01_a", 10.0), grade("s1", "07_x", 3.0),
+              grade("s1", "08_y", 7.0), grade("s2", "01_a", 5.0),
+              grade("s2", "09_z", 10.0)]
+    rows = {row["student"]: row for row in csv.DictReader(io.StringIO(students_text(grades,
+                                                                                   course)))}
     assert (rows["s1"]["best_option"], rows["s1"]["total"], rows["s1"]["total_max"]) == (
         "08_y", "17", "20")
     assert (rows["s2"]["best_option"], rows["s2"]["total"], rows["s2"]["07_x"]) == (

@@ -88,7 +88,8 @@ def test_parallel_jobs_merged_equal_one_run(batch, single, gnu_parallel, tmp_pat
     files = sorted(str(path) for path in (tmp_path / "json").glob("*.json"))
     assert len(files) == len(batch)
     out = tmp_path / "merged" / "gradebook.csv"
-    code, _, _ = _grade(["grade", "--merge", *files, "--out", str(out)])
+    code, _, _ = _grade(["grade", "--merge", *files, "--out", str(out), "--solutions",
+                         str(TOY_SOLUTIONS)])
     single_code, single_out, _ = single
     assert (code, single_code) == (1, 1), "homework.ipynb matches no solution: exit 1 both ways"
     assert out.read_text() == single_out.read_text()

@@ -91,6 +91,50 @@ def test_each_source_gives_the_id(path, nb, expected, source):
     assert (identity.student_id, identity.source, identity.flags) == (expected, source, ())
 
 
+LISTED = ("s1000001", "s1000002", "ab-12")
+# a file's path as a platform names it -> (id without a class list, id with LISTED)
+PLATFORM_NAMES = {
+    "dl/Coursework_s1000001_attempt_2027-03-01-12-00-00_01_world_toy.ipynb": ("s1000001",) * 2,
+    "dl/Ann Lee_4242_assignsubmission_file_s1000001_01_world_toy.ipynb": ("s1000001",) * 2,
+    "dl/lee_S1000002_123456_7890_01_world_toy.ipynb": ("S1000002", "s1000002"),
+    "dl/s1000001_01_world_toy (1).ipynb": ("s1000001",) * 2,
+    "dl/01_world_toy-s1000002-late.ipynb": ("s1000002",) * 2,
+    "ex/submitted/s1000002/ps1/01_world_toy.ipynb": ("s1000002",) * 2,
+    "dl/ab-12_01_world_toy.ipynb": (None, "ab-12"),  # an id with a separator: only listed
+    "dl/class/s1000001/01_world_toy.ipynb": (None, "s1000001"),  # a folder: only with a list
+    "odd/01_world_toy (1).ipynb": (None, None),
+    "dl/s1000003_01_world_toy.ipynb": ("s1000003", None),  # not on the list
+}
+
+
+@pytest.mark.parametrize("path", list(PLATFORM_NAMES))
+def test_ids_in_names_as_platforms_give_them(path):
+    alone, listed = PLATFORM_NAMES[path]
+    assert identify(path, {"cells": []}, NAME).student_id == alone
+    identity = identify(path, {"cells": []}, NAME, class_list=LISTED)
+    assert (identity.student_id, identity.kept_apart) == (listed, listed is None), identity
+    if listed is None:
+        assert any("kept apart" in flag for flag in identity.flags), identity.flags
+
+
+def test_a_name_with_two_possible_ids_is_ambiguous_and_flagged():
+    path = "dl/s1000001_s1000002_01_world_toy.ipynb"
+    identity = identify(path, {"cells": []}, NAME)
+    assert identity.student_id is None
+    assert any("several possible ids ['s1000001', 's1000002']" in flag
+               for flag in identity.flags), identity.flags
+    both = identify(path, {"cells": []}, NAME, class_list=LISTED)
+    assert both.kept_apart and any("several possible ids" in f for f in both.flags)
+    # the id cell settles it where the name cannot
+    assert identify(path, _nb("s1000002"), NAME, class_list=LISTED).student_id == "s1000002"
+
+
+def test_with_a_class_list_other_sources_must_be_listed_too():
+    identity = identify("dl/01_world_toy.ipynb", _nb("s9", "s9"), NAME, class_list=LISTED)
+    assert identity.kept_apart and sum("not on the class list" in f
+                                       for f in identity.flags) == 2, identity.flags
+
+
 def test_sources_in_order_and_disagreement_flagged_with_both():
     nb = _nb(student_id="c1", metadata_id="m1")
     identity = identify("sub/submitted/f1/ps1/n1_01_world_toy.ipynb", nb, NAME)
