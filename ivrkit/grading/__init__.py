@@ -5,8 +5,13 @@
 submission to its solution notebook by file name (``s1234_03_angle_estimation.ipynb`` ->
 ``03_angle_estimation``), runs it in a fresh kernel in a temporary copy of its folder, in a
 sandbox where there is one, and reports points per test and per notebook. ``--out`` writes
-a CSV gradebook atomically and a Markdown feedback file per submission into ``feedback/``
-beside it; ``--merge json/*.json --out ...`` writes them from the JSON of many such runs.
+a CSV gradebook atomically, the course totals (``students.csv``, every student of
+``--class-list`` out of the course's maximum), a Markdown feedback file per submission and per
+student into ``feedback/`` and the grading itself (``grades.json``) beside it;
+``--merge json/*.json --out ...`` writes them from the JSON of many such runs, and
+``--from grades/ --manual marks.csv`` again with the written answers' marks, without grading.
+What can be checked (the solutions, the class list, the marks file) is checked before any
+kernel starts (:mod:`ivrkit.grading.command`).
 In a notebook, students call :func:`ivrkit.coursework.check_my_work` to run the visible tests.
 
 How a submission is kept from earning points it did not earn

@@ -24,7 +24,8 @@ from pathlib import Path
 
 from ivrkit.grading import merge
 from ivrkit.grading.course import course_feedback_text, course_totals, read_course, students_text
-from ivrkit.grading.grade import grade, identify_file, match_solution
+from ivrkit.grading.grade import grade as grade_all
+from ivrkit.grading.grade import identify_file, match_solution
 from ivrkit.grading.manual import apply_marks, check_marks, read_marks
 from ivrkit.grading.report import _atomic_write, write_feedback, write_gradebook
 from ivrkit.grading.sandbox import SandboxError, choose_sandbox, describe, limits_from
@@ -81,7 +82,9 @@ def _class_list(path):
 
 
 def _matched(submissions, solutions, course):
-    """``{submission: notebook name or None}``; refused if none matches (wrong --solutions)."""
+    """``{submission: notebook name or None}``; refused if none of two or more matches (the
+    wrong --solutions). A lone submission that matches nothing is graded as not graded: under
+    GNU parallel each job grades one, and its JSON must say so for ``--merge``."""
     paths = [Path(solutions) / f"{notebook.name}.ipynb" for notebook in course.notebooks]
     names = {}
     for submission in submissions:
@@ -89,7 +92,7 @@ def _matched(submissions, solutions, course):
             names[submission] = match_solution(submission, paths).stem
         except ValueError:
             names[submission] = None
-    if submissions and not any(names.values()):
+    if len(submissions) > 1 and not any(names.values()):
         raise ValueError(f"--solutions: none of the {len(submissions)} submissions matches a "
                          f"notebook in {solutions} ({', '.join(n.name for n in course.notebooks)}"
                          f"); is it the folder they were released from?")
@@ -156,8 +159,8 @@ def run_grading(args):
                 handed_in.add((identity.student_id, name))
     marks = _marks(args, course, handed_in, class_list)
     print(f"ivrkit grade: {describe(kind, limits, why)}", file=sys.stderr)
-    grades = grade(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
-                   kernel_name=args.kernel, sandbox=kind, limits=limits, class_list=class_list)
+    grades = grade_all(args.submissions, args.solutions, timeout=args.timeout, jobs=args.jobs,
+                       kernel_name=args.kernel, sandbox=kind, limits=limits, class_list=class_list)
     return write_results(grades, args, course, class_list=class_list, marks=marks)
 
 

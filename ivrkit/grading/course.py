@@ -1,4 +1,4 @@
-"""The course a class is graded for: which notebooks count, what each is worth, each student's total.
+"""The course a class is graded for: which notebooks count, what each is worth, each total.
 
 The course is read from the solution notebooks (:func:`read_course`), never written in code:
 each notebook is worth its test cells' points and its written answers' points (nbgrader's
@@ -50,7 +50,8 @@ class CourseNotebook:
     tests : tuple of (str, float)
         ``(grade_id, points)`` of its test cells, in cell order.
     answers : tuple of (str, float)
-        ``(grade_id, points)`` of its written answers (marked by hand, :mod:`ivrkit.grading.manual`).
+        ``(grade_id, points)`` of its written answers (marked by hand,
+        :mod:`ivrkit.grading.manual`).
     """
 
     name: str

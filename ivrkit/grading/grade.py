@@ -1,12 +1,13 @@
-"""``python -m ivrkit grade``: match submissions to solutions, grade each, write the results.
+"""Grading: match submissions to solutions and grade each, in a fresh kernel apiece.
 
-How the grade of one submission is kept honest is told in :mod:`ivrkit.grading`.
+The command line that calls it, checks first and writes the results is
+:mod:`ivrkit.grading.command`. How the grade of one submission is kept honest is told in
+:mod:`ivrkit.grading`.
 """
 
 import os
 import re
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path

@@ -96,7 +96,7 @@ def test_wrong_solutions_are_named():
         read_course(ROOT / "docs")
 
 
-# --- a small class, graded end to end --------------------------------------------------------------
+# --- a small class, graded end to end ------------------------------------------------------
 
 TOY_COURSE = {"01_toy": False, "04_toy": False, "07_toy": True, "08_toy": True}
 PARTIAL = {"double": SOLVED["double"]}  # 2 of the 6 test points

@@ -294,8 +294,20 @@ def test_jobs_two_gives_the_same_gradebook_as_jobs_one(batch, tmp_path):
 def test_unmatched_submission_is_not_graded_and_batch_goes_on(tmp_path, capsys):
     lost = tmp_path / "homework.ipynb"
     nbformat.write(_student_notebook(), lost)
-    assert main(["grade", str(lost), "--solutions", str(TOY_SOLUTIONS)]) == 1
+    unreadable = tmp_path / "s1_01_toy.ipynb"  # graded (0 points) without starting a kernel
+    unreadable.write_text("{ not json")
+    out = tmp_path / "grades" / "gradebook.csv"
+    assert main(["grade", str(lost), str(unreadable), "--solutions", str(TOY_SOLUTIONS),
+                 "--out", str(out)]) == 1
     assert "matches no solution notebook" in capsys.readouterr().out
+    feedback = sorted(path.name for path in (out.parent / "feedback").iterdir())
+    assert feedback == ["s1.md", "s1_01_toy.md"], "no feedback for the unmatched submission"
+    # a folder no submission of a batch matches is the wrong one: stopped, nothing written
+    other = tmp_path / "s2_homework.ipynb"
+    nbformat.write(_student_notebook(), other)
+    assert main(["grade", str(lost), str(other), "--solutions", str(TOY_SOLUTIONS), "--out",
+                 str(tmp_path / "nothing" / "gradebook.csv")]) == 2
+    assert not (tmp_path / "nothing").exists()
 
 
 def test_match_solution_tolerates_prefix_and_suffix():
