@@ -284,6 +284,13 @@ def write_results(grades, args, course, *, class_list=None, marks=None, save=Tru
         print(f"ivrkit grade: {len(nobody)} graded submissions name no student id, so count for "
               f"no one in students.csv (give --class-list, or name them <id>_NN_name.ipynb): "
               f"{', '.join(nobody[:5])}{' ...' if len(nobody) > 5 else ''}", file=sys.stderr)
+    unlisted = sorted({grade.student for grade in grades if grade.graded and grade.student
+                       and class_list is not None and grade.student not in class_list})
+    if unlisted:  # graded without the list (jobs merged with one): not counted, so said
+        print(f"ivrkit grade: WARNING: {len(unlisted)} students graded are not on the class "
+              f"list, so not in students.csv (were their jobs given --class-list?): "
+              f"{', '.join(unlisted[:10])}{' ...' if len(unlisted) > 10 else ''}",
+              file=sys.stderr)
     open_ = sum(grade.sandbox == "none" for grade in grades)
     if open_:
         print(f"ivrkit grade: WARNING: {open_} of {len(grades)} submissions were graded without "

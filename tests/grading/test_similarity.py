@@ -100,6 +100,10 @@ def test_grade_writes_the_report_beside_the_gradebook(tmp_path):
                  "--timeout", "30"]) == 0
     report = (out.parent / "similarity.md").read_text()
     assert "s1_01_toy.ipynb" in report and "s2_01_toy.ipynb" in report, report
+    table = report[:report.index("## ")]  # the summary, before the first pair's passages
+    assert "| pair | notebook | share |" in table, report
+    row = next(line for line in table.splitlines() if "s1_01_toy.ipynb" in line)
+    assert "s2_01_toy.ipynb" in row and "| 01_toy |" in row and " %" in row, row
 
 
 def test_threshold_is_checked():
