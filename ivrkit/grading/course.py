@@ -172,8 +172,9 @@ def read_course(solutions):
     ------
     ValueError
         If ``solutions`` is not a folder, holds no notebooks, or a notebook in it cannot be
-        read, has no graded cells or no solution regions (``### BEGIN SOLUTION``: the released
-        student notebooks have none); the message names the folder or the notebook.
+        read, has no graded cells, or has solution cells without solution regions (``### BEGIN
+        SOLUTION``: the released student notebooks); the message names the folder or the
+        notebook.
 
     >>> read_course("no/such/folder")
     Traceback (most recent call last):
@@ -197,9 +198,12 @@ def read_course(solutions):
         if not notebook.tests and not notebook.answers:
             raise ValueError(f"{expected}: {path.name} has no graded cells (nbgrader "
                              f"\"grade\": true)")
-        if not any("BEGIN SOLUTION" in cell.source for cell in solution.cells):
+        exercises = [cell for cell in solution.cells
+                     if coursework.nbgrader_metadata(cell).get("solution")]
+        if exercises and not any("BEGIN SOLUTION" in cell.source for cell in exercises):
             raise ValueError(f"{expected}: {path.name} has no solution regions (### BEGIN "
-                             f"SOLUTION), as the released student notebooks have none")
+                             f"SOLUTION) in its solution cells, as the released student "
+                             f"notebooks have none")
         notebooks.append(notebook)
     return Course(tuple(notebooks))
 
