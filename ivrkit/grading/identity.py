@@ -174,7 +174,7 @@ def _one(source, values, class_list, flags):
     value = value.strip()
     if class_list is not None:
         listed = _listed(value, class_list)
-        if listed != [value] and [s.casefold() for s in listed] != [value.casefold()]:
+        if [student.casefold() for student in listed] != [value.casefold()]:
             flags.append(f"the {source} gives {value!r}, which is not on the class list; "
                          f"ignored")
             return None
