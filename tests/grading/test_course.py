@@ -8,36 +8,29 @@ apart (no id, an id not on the list). Then what the command checks before any ke
 and marks merged onto that grading without running a kernel.
 """
 
-import contextlib
 import csv
 import io
 import json
 import re
 import shutil
+import sys
 from pathlib import Path
 
 import nbformat
 import pytest
 
 from ivrkit import coursework
-from ivrkit.__main__ import main
 from ivrkit.coursework import TestResult as Result
 from ivrkit.grading.course import course_totals, read_course, students_text
 from ivrkit.grading.report import NotebookGrade
 
-from test_grading import SOLVED, TOY_SOLUTIONS, _build, _student_notebook
+sys.path.insert(0, str(Path(__file__).parent))
+from test_grading import SOLVED, TOY_SOLUTIONS, _build, _student_notebook  # noqa: E402
+from test_merge import _grade  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = ROOT / "solutions"
 CLASS = ("s1000001", "s1000002", "s1000003", "s1000004")
-
-
-def _grade(argv):
-    """Run ``ivrkit`` in this process; return (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(argv)
-    return code, out.getvalue(), err.getvalue()
 
 
 def _rows(path):
