@@ -4,6 +4,7 @@ Commands (each lives in its own module, imported only when it runs):
 
 - ``release SOLUTIONS NOTEBOOKS``: write the student notebooks from the instructor's solutions;
 - ``grade SUBMISSION.ipynb ...``: grade submissions against the solutions' tests;
+- ``gradescope SOLUTIONS --out autograder.zip``: the grader as a Gradescope autograder;
 - ``templates``: render the template images for target detection into ``templates/``;
 - ``bench``: measure accuracy and speed on this machine;
 - ``refresh NOTEBOOK ...``: store the reference outputs that nbval checks;
@@ -18,6 +19,8 @@ import sys
 COMMANDS = {
     "release": ("ivrkit.coursework.release", "write student notebooks from the solution notebooks"),
     "grade": ("ivrkit.grading.grade", "grade submissions against the solution notebooks' tests"),
+    "gradescope": ("ivrkit.grading.gradescope",
+                   "write a Gradescope autograder zip, or grade one upload as it runs there"),
     "templates": ("ivrkit.templates", "render the template images for target detection"),
     "bench": ("ivrkit.bench.cli", "measure accuracy and speed on this machine"),
     "refresh": ("ivrkit.coursework.refresh", "store the outputs nbval checks in solution notebooks"),

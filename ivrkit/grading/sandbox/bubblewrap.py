@@ -70,7 +70,10 @@ def bubblewrap_version():
     try:
         version = subprocess.run([bwrap, "--version"], capture_output=True, text=True,
                                  timeout=30).stdout
-        probe = subprocess.run([bwrap, "--unshare-all", "--ro-bind", "/", "/", "--", "true"],
+        # With the /proc and /dev the kernel gets: a container may allow the namespaces but
+        # not a /proc of their own (Docker's masked /proc), and the kernel would die at start.
+        probe = subprocess.run([bwrap, "--unshare-all", "--ro-bind", "/", "/", "--proc", "/proc",
+                                "--dev", "/dev", "--", "true"],
                                capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.TimeoutExpired) as error:
         raise SandboxError(f"bwrap did not run ({error})") from None
