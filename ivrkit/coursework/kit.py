@@ -8,9 +8,15 @@
   is not on a package index), holding the package and its data, never ``solutions/`` or tests;
 - ``environment.txt``: the same pinned requirements as the repository's, installing ivrkit
   from that wheel instead of from the checkout;
-- ``README.md``: for students: install, open, check your work, submit.
+- ``binder/``: what repo2docker reads (Binder, and a JupyterHub image built from the kit):
+  ``requirements.txt`` (the same lines as ``environment.txt``), ``runtime.txt`` (the Python)
+  and ``postBuild`` (the widgets' front end where the hub's server runs in a Python of its own);
+- ``README.md``: for students: install, open, which notebooks to do, check your work, submit.
 
-Nothing else is copied: no ``solutions/``, no grading data, no tests.
+Nothing else is copied: no ``solutions/``, no grading data, no tests, no class list. With a
+class list, each student's kit is a zip of its own *beside* the shared kit
+(``<kit>-students/<id>.zip``: the shared kit with the notebooks that student's id is written
+in, and nothing of anyone else's), so that the shared kit can be handed to all.
 """
 
 import re
@@ -40,7 +46,7 @@ python -m ivrkit doctor            # checks that everything works; ends with a o
 jupyter lab notebooks/
 ```
 
-Work through them in order: {notebooks}. Each says at the top what you write, how it is
+{plan} Each says at the top what you write, how it is
 marked and which of the report's figures your code makes. Fill in every cell that says
 `YOUR CODE HERE` (code) or `YOUR ANSWER HERE` (written answers). Later notebooks use the
 functions you wrote in earlier ones, when those sit beside them in `notebooks/`.
@@ -58,6 +64,102 @@ Save each notebook (File ▸ Save) and hand in the `.ipynb` files, named as they
 student id in front: `s1234567_03_angle_estimation.ipynb`. Don't rename functions or delete cells:
 the grader finds your answers by their cells.
 """
+
+
+#: The Python repo2docker installs for the kit (binder/runtime.txt): the oldest the kit supports.
+BINDER_PYTHON = "3.11"
+
+BINDER_POSTBUILD = """#!/usr/bin/env bash
+# repo2docker (Binder, a JupyterHub image): where the notebook server runs in a Python of its own
+# (NB_PYTHON_PREFIX), it needs the widgets' front end; binder/requirements.txt put the kit in the
+# kernel's Python (KERNEL_PYTHON_PREFIX).
+set -euo pipefail
+if [ -n "${{NB_PYTHON_PREFIX:-}}" ] && [ "${{NB_PYTHON_PREFIX}}" != "${{KERNEL_PYTHON_PREFIX:-}}" ]; then
+    "${{NB_PYTHON_PREFIX}}/bin/python" -m pip install --no-cache-dir "jupyterlab_widgets=={widgets}"
+fi
+"""
+
+
+def notebook_plan(notebooks):
+    """Return the README's sentence on which notebooks to do: the required ones in order, then
+    one of the options (notebooks whose metadata says ``"ivrkit": {"option": true}``).
+
+    >>> import nbformat
+    >>> def nb(option):
+    ...     return nbformat.v4.new_notebook(metadata={"ivrkit": {"option": option}})
+    >>> print(notebook_plan({"01_a": nb(False), "07_x": nb(True), "08_y": nb(True)}))
+    Do 01_a in order, then **one** of 07_x or 08_y: they are options, and if you hand in more than one, the best counts.
+    """
+    required = [name for name, nb in notebooks.items()
+                if not nb.metadata.get("ivrkit", {}).get("option", False)]
+    options = [name for name in notebooks if name not in required]
+    text = f"Do {', '.join(required)} in order"
+    if not options:
+        return text + "."
+    choice = " or ".join([", ".join(options[:-1]), options[-1]] if len(options) > 1 else options)
+    return (text + f", then **one** of {choice}: they are options, and if you hand in more "
+                   f"than one, the best counts.")
+
+
+def write_binder(kit):
+    """Write ``kit/binder/``, what repo2docker reads, from the kit's ``environment.txt``.
+
+    repo2docker runs ``pip install -r binder/requirements.txt`` in the kit's folder (the wheel's
+    ``./wheels/...`` path is relative to it) after copying the whole kit, since the
+    requirements name a local file. Returns the files written.
+    """
+    import importlib.metadata
+
+    kit = Path(kit)
+    binder = kit / "binder"
+    binder.mkdir(exist_ok=True)
+    shutil.copy2(kit / "environment.txt", binder / "requirements.txt")
+    (binder / "runtime.txt").write_text(f"python-{BINDER_PYTHON}\n", encoding="utf-8")
+    try:
+        widgets = importlib.metadata.version("jupyterlab_widgets")
+    except importlib.metadata.PackageNotFoundError:  # no widgets here: the server's own then
+        widgets = "3.*"
+    post = binder / "postBuild"
+    post.write_text(BINDER_POSTBUILD.format(widgets=widgets), encoding="utf-8")
+    post.chmod(0o755)
+    return sorted(binder.iterdir())
+
+
+def write_student_kits(kit, notebooks, folder, student_ids):
+    """Write each student's own kit as ``folder/<id>.zip``: the shared kit's files, with the
+    notebooks that student's id is written in (:func:`write_student_notebooks`).
+
+    Each zip holds one folder, ``<kit name>-<id>/``, and nothing of any other student.
+    Returns the zips written.
+
+    Raises
+    ------
+    FileExistsError
+        If ``folder`` holds files already (nothing is overwritten).
+    """
+    import zipfile
+
+    kit, folder = Path(kit), Path(folder)
+    if folder.exists() and any(folder.iterdir()):
+        raise FileExistsError(f"the per-student kits' folder must be new or empty, got "
+                              f"'{folder}' with files in it")
+    folder.mkdir(parents=True, exist_ok=True)
+    shared = sorted(path for path in kit.rglob("*") if path.is_file()
+                    and path.relative_to(kit).parts[0] != "notebooks")
+    zips = []
+    with tempfile.TemporaryDirectory(prefix="ivrkit-kits-") as scratch:
+        written = write_student_notebooks(notebooks, scratch, student_ids)
+        for student_id in student_ids:
+            top = f"{kit.name}-{student_id}"
+            target = folder / f"{student_id}.zip"
+            with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+                for path in shared:
+                    archive.write(path, f"{top}/{path.relative_to(kit).as_posix()}")
+                for path in written:
+                    if path.parent.name == student_id:
+                        archive.write(path, f"{top}/notebooks/{path.name}")
+            zips.append(target)
+    return zips
 
 
 def project_root():
@@ -156,7 +258,8 @@ def write_student_notebooks(notebooks, folder, student_ids):
     return written
 
 
-def write_student_kit(notebooks, kit, *, course="IVR", root=None, student_ids=()):
+def write_student_kit(notebooks, kit, *, title="IVR", root=None, student_ids=(),
+                      student_kits=None):
     """Write the student kit into folder ``kit`` (which must not exist yet or be empty).
 
     Parameters
@@ -165,27 +268,35 @@ def write_student_kit(notebooks, kit, *, course="IVR", root=None, student_ids=()
         The student notebooks as the release step just wrote them: their folder, or the files.
     kit : str or Path
         Where to write the kit.
-    course : str
-        The course's name, for the README's title.
+    title : str
+        The README's title (the course's name). Not the course that seeds the students'
+        worlds: that is the one the notebooks' world cell names.
     root : str or Path, optional
         The checkout to build ivrkit's wheel from (this one by default).
     student_ids : sequence of str, optional
-        A class list: each student also gets ``students/<id>/`` with the notebooks, their id
-        written in (:func:`write_student_notebooks`).
+        A class list: each student also gets a kit of their own, a zip in ``student_kits``
+        (:func:`write_student_kits`); the shared kit never lists them.
+    student_kits : str or Path, optional
+        Where the per-student zips go: ``<kit>-students/`` beside the kit by default.
 
     Returns
     -------
     list of Path
-        The files written.
+        The files written (the kit's, then the per-student zips).
 
     Raises
     ------
     FileExistsError
-        If ``kit`` holds files already (nothing is overwritten).
+        If ``kit`` (or the per-student kits' folder) holds files already (nothing is
+        overwritten).
     """
     kit = Path(kit)
     if kit.exists() and any(kit.iterdir()):
         raise FileExistsError(f"kit must be a new or empty folder, got '{kit}' with files in it")
+    student_kits = Path(student_kits or kit.with_name(f"{kit.name}-students"))
+    if student_ids and student_kits.exists() and any(student_kits.iterdir()):
+        raise FileExistsError(f"the per-student kits' folder must be new or empty, got "
+                              f"'{student_kits}' with files in it")
     root = project_root() if root is None else Path(root)
     if isinstance(notebooks, (str, Path)):
         released = sorted(Path(notebooks).glob("*.ipynb"))
@@ -194,12 +305,17 @@ def write_student_kit(notebooks, kit, *, course="IVR", root=None, student_ids=()
     (kit / "notebooks").mkdir(parents=True)
     for path in released:
         shutil.copy2(path, kit / "notebooks" / path.name)
-    write_student_notebooks(released, kit / "students", student_ids)
     wheel = build_wheel(kit / "wheels", root=root)
     requirements = (root / "environment.txt").read_text(encoding="utf-8")
     (kit / "environment.txt").write_text(
         student_requirements(requirements, wheel.relative_to(kit).as_posix()), encoding="utf-8")
-    names = ", ".join(path.stem for path in released)
-    (kit / "README.md").write_text(STUDENT_README.format(course=course, notebooks=names),
+    import nbformat
+
+    plan = notebook_plan({path.stem: nbformat.read(path, as_version=4) for path in released})
+    (kit / "README.md").write_text(STUDENT_README.format(course=title, plan=plan),
                                    encoding="utf-8")
-    return sorted(path for path in kit.rglob("*") if path.is_file())
+    write_binder(kit)
+    files = sorted(path for path in kit.rglob("*") if path.is_file())
+    if student_ids:
+        files += write_student_kits(kit, released, student_kits, student_ids)
+    return files

@@ -22,6 +22,7 @@ solution cell without markers is replaced whole. Grading (:mod:`ivrkit.grading`)
 parser to take the tests, hidden ones included, from the solution notebook.
 """
 
+import argparse
 import copy
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,18 +214,29 @@ def add_arguments(parser):
                              "out of date")
     parser.add_argument("--student-kit", metavar="DIR",
                         help="also write what students get into DIR: the notebooks, ivrkit's "
-                             "wheel, environment.txt and a student README (no solutions)")
-    parser.add_argument("--course", default="IVR", help="the course's name, for the kit's README")
+                             "wheel, environment.txt, binder/ and a student README (no "
+                             "solutions)")
+    parser.add_argument("--title", default="IVR",
+                        help="the kit README's title (not the course that seeds the worlds: "
+                             "that is the notebooks' world cell's course=)")
+    parser.add_argument("--course", help=argparse.SUPPRESS)  # renamed --title: it seeded nothing
     parser.add_argument("--class-list", metavar="IDS.txt",
-                        help="with --student-kit: one student id a line; each student gets "
-                             "students/<id>/ in the kit, their notebooks with their id written "
-                             "in (the id cell and metadata ivrkit.student_id)")
+                        help="with --student-kit: one student id a line; each student gets a "
+                             "kit of their own, DIR-students/<id>.zip, their notebooks with "
+                             "their id written in (the id cell and metadata "
+                             "ivrkit.student_id); the shared kit DIR lists no one")
 
 
 def run(args):
     """Run ``python -m ivrkit release``; return the exit code (0 ok, 1 stale or failed)."""
     import sys
 
+    if getattr(args, "course", None):
+        print("ivrkit release: --course is now --title: it only ever titled the kit's README. "
+              "The course that seeds the students' worlds is the one the solution notebooks' "
+              "world cell names (student_world(STUDENT_ID, course=...)), read by the grader "
+              "too", file=sys.stderr)
+        return 2
     try:
         result = release(args.solutions, args.notebooks, check=args.check)
     except (OSError, ValueError) as error:
@@ -256,10 +268,12 @@ def run(args):
 
                 ids = read_class_list(args.class_list)
             files = write_student_kit([*result.written, *result.unchanged], args.student_kit,
-                                      course=args.course, student_ids=ids)
+                                      title=args.title, student_ids=ids)
         except (OSError, RuntimeError, ValueError) as error:
             print(f"ivrkit release: --student-kit: {error}", file=sys.stderr)
             return 1
-        print(f"wrote the student kit in {args.student_kit}: {len(files)} files")
+        zips = [path for path in files if path.suffix == ".zip"]
+        print(f"wrote the student kit in {args.student_kit}: {len(files) - len(zips)} files"
+              + (f"; and {len(zips)} students' own kits in {zips[0].parent}" if zips else ""))
     print(f"{len(result.written)} written, {len(result.unchanged)} already up to date")
     return 0

@@ -48,7 +48,7 @@ def answer_modules():
 def kit(tmp_path_factory):
     folder = tmp_path_factory.mktemp("kit") / "ivr-kit"
     assert main(["release", str(SOLUTIONS), str(tmp_path_factory.mktemp("notebooks")),
-                 "--student-kit", str(folder), "--course", "IVR 2027"]) == 0
+                 "--student-kit", str(folder), "--title", "IVR 2027"]) == 0
     return folder
 
 
@@ -56,7 +56,8 @@ def test_the_kit_holds_what_students_need(kit):
     names = {path.relative_to(kit).as_posix() for path in kit.rglob("*") if path.is_file()}
     notebooks = {f"notebooks/{path.name}" for path in SOLUTIONS.glob("*.ipynb")}
     wheels = [name for name in names if name.startswith("wheels/")]
-    assert names == notebooks | {"README.md", "environment.txt", *wheels}, names
+    binder = {"binder/requirements.txt", "binder/runtime.txt", "binder/postBuild"}
+    assert names == notebooks | binder | {"README.md", "environment.txt", *wheels}, names
     assert len(wheels) == 1 and wheels[0].endswith("-py3-none-any.whl"), wheels
     requirements = (kit / "environment.txt").read_text()
     assert f"./{wheels[0]}" in requirements.splitlines() and "-e ." not in requirements
@@ -114,3 +115,61 @@ def test_an_existing_kit_is_never_overwritten(kit, capsys):
     assert main(["release", str(SOLUTIONS), str(kit / "notebooks"), "--student-kit",
                  str(kit)]) == 1
     assert "kit must be a new or empty folder" in capsys.readouterr().err
+
+
+def test_the_readme_says_to_do_one_option(kit):
+    readme = (kit / "README.md").read_text()
+    options = [path.stem for path in sorted(SOLUTIONS.glob("*.ipynb"))
+               if nbformat.read(path, as_version=4).metadata.get("ivrkit", {}).get("option")]
+    assert options == ["07_null_space_control", "08_joint1_moving", "09_black_joints"]
+    assert (f"then **one** of {options[0]}, {options[1]} or {options[2]}: they are options"
+            in readme), readme
+
+
+def test_course_is_refused_naming_what_seeds_the_worlds(tmp_path, capsys):
+    assert main(["release", str(SOLUTIONS), str(tmp_path / "nb"), "--student-kit",
+                 str(tmp_path / "kit"), "--course", "IVR 2027"]) == 2
+    error = capsys.readouterr().err
+    assert "--course is now --title" in error and "world cell" in error
+    assert not (tmp_path / "kit").exists() and not (tmp_path / "nb").exists()
+
+
+@pytest.fixture(scope="module")
+def class_kits(tmp_path_factory):
+    """A kit released with a class list of three."""
+    folder = tmp_path_factory.mktemp("class")
+    ids = ["s1000001", "s1000002", "s1000003"]
+    (folder / "ids.txt").write_text("\n".join(ids) + "\n")
+    assert main(["release", str(SOLUTIONS), str(folder / "notebooks"), "--student-kit",
+                 str(folder / "ivr-kit"), "--class-list", str(folder / "ids.txt")]) == 0
+    return folder / "ivr-kit", folder / "ivr-kit-students", ids
+
+
+def _texts(folder):
+    return {path: path.read_bytes() for path in folder.rglob("*") if path.is_file()}
+
+
+def test_the_shared_kit_lists_no_student(class_kits):
+    kit, _, ids = class_kits
+    assert not (kit / "students").exists()
+    for path, data in _texts(kit).items():
+        for student_id in ids:
+            assert student_id.encode() not in data, (path, student_id)
+
+
+def test_each_student_gets_a_kit_of_their_own_with_nothing_of_the_others(class_kits):
+    kit, folder, ids = class_kits
+    assert sorted(path.name for path in folder.iterdir()) == [f"{i}.zip" for i in ids]
+    shared = {path.relative_to(kit).as_posix() for path in _texts(kit)}
+    for student_id in ids:
+        with zipfile.ZipFile(folder / f"{student_id}.zip") as archive:
+            members = {name: archive.read(name) for name in archive.namelist()}
+        top = f"ivr-kit-{student_id}/"
+        assert {name.removeprefix(top) for name in members} == shared, student_id
+        for name, data in members.items():
+            for other in ids:
+                if other != student_id:
+                    assert other.encode() not in data, (student_id, name, other)
+            if name.endswith(".ipynb"):
+                nb = nbformat.reads(data.decode(), as_version=4)
+                assert nb.metadata["ivrkit"]["student_id"] == student_id, name
