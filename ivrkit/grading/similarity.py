@@ -12,9 +12,9 @@ reported, with their score and the matching lines, in ``similarity.md`` beside t
 These are flags for an instructor's eye, never automatic zeros: short exercises can be solved
 alike honestly.
 
-copydetect is an instructors' dependency (``pip install ivrkit[instructors]``); without it,
-:func:`similarity_report` raises ``ImportError`` with the fix, and ``ivrkit grade`` says it
-wrote no report.
+copydetect is an instructors' dependency (``pip install -r requirements-instructors.txt``);
+without it, :func:`similarity_report` raises ``ImportError`` with the fix, and ``ivrkit grade``
+says it wrote no report.
 """
 
 import importlib
@@ -67,7 +67,8 @@ def _copydetect():
         return importlib.import_module("copydetect")
     except ImportError as error:
         raise ImportError("the similarity report needs copydetect, an instructors' package: "
-                          "pip install 'ivrkit[instructors]' (or pip install copydetect)") from error
+                          "pip install -r requirements-instructors.txt (or pip install "
+                          "copydetect==0.5.0)") from error
 
 
 def submitted_code(submission, solution):

@@ -1,4 +1,5 @@
-"""An nbgrader course built from solutions/, end to end: generate, submit, autograde, export.
+"""An nbgrader course built from solutions/, end to end: generate, submit, autograde, export,
+with the documented ``docs/nbgrader_config.py`` (loaded without an unrecognised-option warning).
 
 nbgrader is optional and heavy, so it lives in an environment of its own: point
 ``IVRKIT_NBGRADER`` at its ``nbgrader`` executable (``.ci/run`` does). The notebooks run in this
@@ -22,6 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
 TOY = ROOT / "tests" / "fixtures" / "solutions" / "01_toy.ipynb"
 ASSIGNMENT = "coursework"
+#: The course's config file, as the instructors' documentation gives it.
+CONFIG = ROOT / "docs" / "nbgrader_config.py"
 
 
 def _nbgrader():
@@ -50,14 +53,8 @@ def course(tmp_path_factory):
     (kernels / "kernel.json").write_text(json.dumps({
         "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
         "display_name": "Python 3 (ivrkit)", "language": "python"}))
-    (root / "nbgrader_config.py").write_text(
-        "c = get_config()\n"
-        "c.CourseDirectory.course_id = 'ivr'\n"
-        f"c.CourseDirectory.root = {str(root)!r}\n"
-        "c.CourseDirectory.db_assignments = [dict(name='coursework')]\n"
-        "c.CourseDirectory.db_students = [dict(id='full'), dict(id='blank')]\n"
-        "c.ExecutePreprocessor.timeout = 600\n"
-        "c.Execute.timeout = 600\n")
+    # The documented config file, as it is: the course folder is nbgrader's working folder.
+    (root / "nbgrader_config.py").write_bytes(CONFIG.read_bytes())
     notebooks = [*SOLUTIONS, TOY]
     source = root / "source" / ASSIGNMENT
     source.mkdir(parents=True)
@@ -70,6 +67,8 @@ def course(tmp_path_factory):
         result = subprocess.run([*command, *args], cwd=root, env=env, capture_output=True,
                                 text=True, timeout=1800)
         assert result.returncode == 0, f"nbgrader {' '.join(args)}:\n{result.stderr[-4000:]}"
+        refused = [line for line in result.stderr.splitlines() if "not recognized" in line]
+        assert refused == [], f"nbgrader {' '.join(args)} refuses {CONFIG}'s options: {refused}"
         return result
 
     run("db", "assignment", "add", ASSIGNMENT)
