@@ -9,7 +9,8 @@
 - ``run_autograder``: run for every submission; it grades ``/autograder/submission/*.ipynb``
   with that environment's ``python -m ivrkit gradescope`` and writes
   ``/autograder/results/results.json``;
-- ``requirements.txt``: the repository's pinned ``environment.txt``, ivrkit installed from
+- ``requirements.txt``: the repository's pinned ``environment.txt`` but for JupyterLab and the
+  test runners (:data:`NOT_GRADING`), ivrkit installed from
 - ``wheels/ivrkit-<version>-py3-none-any.whl``: the instructors' kit, built from this checkout
   (ivrkit is on no package index), the whole package;
 - ``solutions/``: the solution notebooks, whose tests grade (Gradescope unpacks the zip into
@@ -68,7 +69,8 @@ fi
 "$python" -c 'import sys; assert (3, 11) <= sys.version_info[:2] <= (3, 13), sys.version'
 "$python" -m venv "$prefix/venv"
 "$prefix/venv/bin/python" -m pip install --quiet --upgrade pip
-# The pins of the kit's environment.txt; ivrkit itself from the wheel in this zip.
+# The pins of the kit's environment.txt (but JupyterLab and the test runners); ivrkit itself
+# from the wheel in this zip.
 cd "$source_dir"
 "$prefix/venv/bin/python" -m pip install --quiet -r requirements.txt
 "$prefix/venv/bin/python" -m ivrkit doctor || true   # a record in the build log
@@ -87,14 +89,27 @@ exec "$prefix/venv/bin/python" -m ivrkit gradescope /autograder/source/solutions
 """
 
 
-def grader_requirements(requirements, wheel):
-    """The repository's requirements with ivrkit from ``wheel`` (a path relative to the zip).
+#: What the repository's requirements hold that grading never runs: the notebook front end and
+#: the test runners (left out of the autograder's image, which builds faster without them).
+NOT_GRADING = ("jupyterlab", "nbval", "pytest", "pytest-xdist")
 
-    >>> print(grader_requirements("numpy==2.4.6\\n-e .\\n", "wheels/ivrkit.whl"), end="")
+
+def grader_requirements(requirements, wheel):
+    """The repository's requirements, pins kept, with ivrkit from ``wheel`` (a path relative to
+    the zip) and without what grading never runs (:data:`NOT_GRADING`).
+
+    >>> print(grader_requirements("numpy==2.4.6\\n-e .\\npytest==9.2.0\\n", "wheels/ivrkit.whl"),
+    ...       end="")
     numpy==2.4.6
     ./wheels/ivrkit.whl
     """
-    return re.sub(r"(?m)^\s*-e\s+\.\s*$", f"./{wheel}", requirements.rstrip("\n")) + "\n"
+    lines = []
+    for line in requirements.splitlines():
+        name = re.match(r"\s*([A-Za-z0-9_.\-]+)\s*==", line)
+        if name and name[1].lower() in NOT_GRADING:
+            continue
+        lines.append(re.sub(r"^\s*-e\s+\.\s*$", f"./{wheel}", line))
+    return "\n".join(lines) + "\n"
 
 
 def instructors_wheel(destination, root):
