@@ -71,6 +71,13 @@ class SimConfig:
         ``"auto"``: as the environment variable ``IVRKIT_PARALLEL_RENDER`` says (``0`` off,
         ``1`` on), else on when this process may use more than one core. The grader turns it
         off when ``--jobs`` runs several kernels at once.
+    full_frame : bool
+        Draw each whole view, as the renderer would unasked. By default (False) only the
+        rectangles of each view that can show something of the world are drawn
+        (:mod:`ivrkit.render.regions`: the bodies' bounding boxes projected), onto the
+        background the renderer clears to: about a tenth of the pixels, the same image but for
+        a rare pixel one level off where the narrower frustum rounds otherwise, and the same
+        on every pybullet build.
     """
 
     image_size: int = 800
@@ -86,6 +93,7 @@ class SimConfig:
     specular: float = 0.05
     light_direction: tuple = (1.0, -1.0, 2.0)
     parallel_render: object = "auto"
+    full_frame: bool = False
 
     def __post_init__(self):
         check_int("image_size", self.image_size, low=16, high=4096)
@@ -105,6 +113,8 @@ class SimConfig:
         if not (isinstance(self.parallel_render, bool) or self.parallel_render == "auto"):
             raise ValueError(f"parallel_render must be one of {PARALLEL_MODES!r}, "
                              f"got {self.parallel_render!r}")
+        if not isinstance(self.full_frame, bool):
+            raise TypeError(f"full_frame must be True or False, got {self.full_frame!r}")
 
 
 @dataclass(frozen=True)
@@ -203,7 +213,8 @@ class Sim:
                             for cam in self.cameras]
         self._renderer = PairRenderer(self.config.robot, self.config.image_size, self._view,
                                       self._projection,
-                                      parallel=parallel_wanted(self.config.parallel_render))
+                                      parallel=parallel_wanted(self.config.parallel_render),
+                                      full_frame=self.config.full_frame)
         self._command = np.zeros(4)
         self._drive()
         self._place_targets()
@@ -354,8 +365,10 @@ class Sim:
         self._check_open()
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
         result = []
+        regions = self._renderer.regions(self._client, self._bodies)
         for i in range(2):
-            drawing = self._renderer.draw(self._client, i, self._light(), flags)
+            drawing = self._renderer.draw(self._client, i, self._light(), flags,
+                                          regions=regions[i], depth=self.config.robot == "black")
             image, seg = drawing.image, drawing.segmentation
             body = seg & ((1 << 24) - 1)
             link = (seg >> 24) - 1

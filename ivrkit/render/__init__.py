@@ -7,8 +7,14 @@ Sim's own process. Before each render the worker is sent the pose of everything 
 joint position, the orange sphere's and box's poses) and the ambient light, so its pixels are
 bit-identical to the ones the Sim's own client draws (``tests/test_render.py`` compares them).
 
+Each view is drawn only where it can show something: :mod:`~ivrkit.render.regions` projects the
+bodies' bounding boxes, and :func:`draw` renders those rectangles alone, each with the off-axis
+projection of its part of the frustum, onto the background the renderer clears to (about a tenth
+of the pixels; ``full_frame`` draws the whole view).
+
 The modules, in data-flow order: :mod:`~ivrkit.render.scene` (the bodies, their pose, one
-camera's image) and :mod:`~ivrkit.render.worker` (the worker process, and the switch).
+camera's image), :mod:`~ivrkit.render.regions` (the rectangles each camera can see something in)
+and :mod:`~ivrkit.render.worker` (the worker process, and the switch).
 
 >>> from ivrkit.camera import default_cameras
 >>> camera = default_cameras(32)[1]
@@ -24,11 +30,15 @@ camera's image) and :mod:`~ivrkit.render.worker` (the worker process, and the sw
 ((32, 32, 3), True)
 """
 
-from ivrkit.render.scene import (FAR, NEAR, ROBOTS, Bodies, Drawing, Light, draw, import_pybullet,
-                                 load_world, place, pose, pybullet)
+from ivrkit.render.scene import (BACKGROUND, BUFFERS, CLEAR_BUFFER, CLEAR_SEGMENTATION, FAR,
+                                 NEAR, ROBOTS, Bodies, Drawing, Light, draw, import_pybullet,
+                                 load_world, place, pose, pybullet, sub_projection, to_drawing)
+from ivrkit.render.regions import corners, outline, rectangles
 from ivrkit.render.worker import (PARALLEL_MODES, PARALLEL_VARIABLE, PairRenderer, RenderWorker,
                                   importable, parallel_wanted, serve)
 
-__all__ = ["FAR", "NEAR", "PARALLEL_MODES", "PARALLEL_VARIABLE", "ROBOTS", "Bodies", "Light",
-           "Drawing", "PairRenderer", "RenderWorker", "draw", "import_pybullet", "importable", "load_world",
-           "parallel_wanted", "place", "pose", "pybullet", "serve"]
+__all__ = ["BACKGROUND", "BUFFERS", "CLEAR_BUFFER", "CLEAR_SEGMENTATION", "FAR", "NEAR",
+           "PARALLEL_MODES", "PARALLEL_VARIABLE", "ROBOTS", "Bodies", "Light", "Drawing",
+           "PairRenderer", "RenderWorker", "corners", "draw", "import_pybullet", "importable",
+           "load_world", "outline", "parallel_wanted", "place", "pose", "pybullet",
+           "rectangles", "serve", "sub_projection", "to_drawing"]

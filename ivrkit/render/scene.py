@@ -6,6 +6,7 @@ moves from one client to another.
 """
 
 import os
+import struct
 import sys
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -134,9 +135,10 @@ def place(client, bodies, values):
 class Drawing(NamedTuple):
     """One camera as pybullet drew it.
 
-    ``image`` is ``(size, size, 3) uint8`` RGB; ``segmentation`` ``(size, size) int``, each
-    pixel's body and link (when the flags ask for it); ``buffer`` the ``(size, size)`` depth
-    buffer, 0 at :data:`NEAR` to 1 at :data:`FAR` (:meth:`depth` turns it into metres).
+    ``image`` is ``(size, size, 3) uint8`` RGB; ``segmentation`` ``(size, size) int32``, each
+    pixel's body and link (None unless the flags ask for it); ``buffer`` the ``(size, size)
+    float32`` depth buffer, 0 at :data:`NEAR` to 1 at :data:`FAR` (None unless asked for;
+    :meth:`depth` turns it into metres).
     """
 
     image: np.ndarray
@@ -149,30 +151,150 @@ class Drawing(NamedTuple):
         return FAR * NEAR / (FAR - (FAR - NEAR) * buffer)
 
 
-def draw(client, size, view, projection, light, flags=None):
-    """Draw one camera: its RGB image, segmentation and depth (a :class:`Drawing`).
+#: What the renderer clears a view to, where it draws nothing: white (255 in every channel), the
+#: depth buffer's value just short of the far plane, and no body (segmentation -1).
+BACKGROUND = 255
+CLEAR_BUFFER = np.float32(1.0) - np.float32(2.0 ** -24)
+CLEAR_SEGMENTATION = -1
+
+#: How this pybullet hands back its buffers: ``"numpy"`` (the official build: arrays) or
+#: ``"tuples"`` (the pybullet-arm64 fork, built without NumPy: Python tuples, which
+#: :func:`draw` turns into arrays by the fastest route measured).
+BUFFERS = "numpy" if pybullet.isNumpyEnabled() else "tuples"
+
+
+def draw(client, size, view, projection, light, flags=None, *, regions=None, depth=False):
+    """Draw one camera: its RGB image, and its segmentation and depth if asked (a :class:`Drawing`).
+
+    Parameters
+    ----------
+    client : int
+    size : int, pixels
+    view, projection : sequence of 16 float
+        The camera's OpenGL matrices.
+    light : Light
+    flags : int or None
+        pybullet's ``getCameraImage`` flags (None: no segmentation). With
+        ``ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX`` the drawing has its segmentation.
+    regions : list of (column, row, end_column, end_row) or None
+        Draw only these rectangles of the view (:func:`ivrkit.render.regions.rectangles`), each
+        with the off-axis projection of its part of the frustum, onto the background the
+        renderer clears to (:data:`BACKGROUND`...); None draws the whole view at once.
+    depth : bool
+        Whether to keep the depth buffer (it is converted, on the fork, only when asked for).
 
     >>> from ivrkit.camera import default_cameras
     >>> camera, client = default_cameras(32)[0], pybullet.connect(pybullet.DIRECT)
     >>> bodies = load_world(client, "coloured")
     >>> light = Light(ambient=0.5, diffuse=0.5, specular=0.05, direction=(1.0, -1.0, 2.0))
-    >>> drawing = draw(client, 32, camera.gl_view_matrix(),
-    ...                camera.gl_projection_matrix(near=NEAR, far=FAR), light)
+    >>> view, projection = camera.gl_view_matrix(), camera.gl_projection_matrix(NEAR, FAR)
+    >>> drawing = draw(client, 32, view, projection, light,
+    ...                pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, depth=True)
     >>> drawing.image.shape, drawing.image.dtype, drawing.segmentation.shape
     ((32, 32, 3), dtype('uint8'), (32, 32))
     >>> depth = drawing.depth()
     >>> bool(NEAR < depth.min() < depth.max() <= FAR)
     True
+    >>> part = draw(client, 32, view, projection, light, regions=[(8, 4, 24, 28)]).image
+    >>> bool((part[:4] == BACKGROUND).all()), part.shape   # nothing drawn above row 4
+    (True, (32, 32, 3))
     >>> pybullet.disconnect(client)
     """
     flags = pybullet.ER_NO_SEGMENTATION_MASK if flags is None else flags
-    _, _, rgba, buffer, seg = pybullet.getCameraImage(
-        size, size, view, projection, lightDirection=list(light.direction),
+    segmented = not flags & pybullet.ER_NO_SEGMENTATION_MASK
+    if regions is None:
+        return to_drawing(_render(client, size, size, view, projection, light, flags), size, size,
+                          segmented, depth)
+    image = np.full((size, size, 3), BACKGROUND, np.uint8)  # a memset: 0.1 ms for 800 px
+    segmentation = np.full((size, size), CLEAR_SEGMENTATION, np.int32) if segmented else None
+    buffer = np.full((size, size), CLEAR_BUFFER, np.float32) if depth else None
+    for column, row, end_column, end_row in regions:
+        width, height = end_column - column, end_row - row
+        part = to_drawing(_render(client, width, height, view, sub_projection(
+            projection, size, (column, row, end_column, end_row)), light, flags), width, height,
+            segmented, depth)
+        for whole, drawn in ((image, part.image), (segmentation, part.segmentation),
+                             (buffer, part.buffer)):
+            if whole is not None:
+                whole[row:end_row, column:end_column] = drawn
+    return Drawing(image, segmentation, buffer)
+
+
+def sub_projection(projection, size, region):
+    """The OpenGL projection that draws only ``region`` of a ``size`` px square view, at its pixels.
+
+    The view's frustum narrowed to the rectangle (an off-axis frustum): normalised device
+    coordinates scaled and shifted so that the rectangle spans [-1, 1]. Elementwise in Python
+    floats, so every build computes the same matrix.
+
+    .. math::
+
+        x' = \\frac{S}{w} x + \\left(\\frac{S - 2 c}{w} - 1\\right) w_c, \\qquad
+        y' = \\frac{S}{h} y + \\left(\\frac{S - 2 (S - r_1)}{h} - 1\\right) w_c
+
+    for the rectangle's first column :math:`c`, end row :math:`r_1`, width :math:`w`, height
+    :math:`h`, the view's size :math:`S` and clip-space :math:`w_c` (rows count down, the
+    renderer's y up).
+
+    >>> from ivrkit.camera import default_cameras
+    >>> projection = default_cameras(64)[0].gl_projection_matrix(NEAR, FAR)
+    >>> sub_projection(projection, 64, (0, 0, 64, 64)) == list(projection)   # the whole view
+    True
+    """
+    column, row, end_column, end_row = region
+    width, height = end_column - column, end_row - row
+    scale = (size / width, size / height)
+    shift = ((size - 2 * column) / width - 1.0, (size - 2 * (size - end_row)) / height - 1.0)
+    matrix = [float(x) for x in projection]
+    for col in range(4):  # column-major: entry (i, col) at 4 * col + i; row 3 is clip w
+        w = matrix[4 * col + 3]
+        for i in (0, 1):
+            matrix[4 * col + i] = scale[i] * matrix[4 * col + i] + shift[i] * w
+    return matrix
+
+
+def _render(client, width, height, view, projection, light, flags):
+    """pybullet's ``getCameraImage`` with the kit's renderer and light: its three buffers."""
+    return pybullet.getCameraImage(
+        width, height, view, projection, lightDirection=list(light.direction),
         lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
         lightSpecularCoeff=light.specular, shadow=0, renderer=pybullet.ER_TINY_RENDERER,
-        flags=flags, physicsClientId=client)
+        flags=flags, physicsClientId=client)[2:]
+
+
+def to_drawing(buffers, width, height, segmented, depth):
+    """The :class:`Drawing` of ``getCameraImage``'s RGBA, depth and segmentation buffers.
+
+    The official pybullet hands back NumPy arrays; the pybullet-arm64 fork, built without NumPy,
+    Python tuples, which are converted by the fastest routes measured (:data:`BUFFERS`).
+
+    Parameters
+    ----------
+    buffers : (rgba, depth, segmentation)
+        Arrays or flat sequences of ``width * height`` pixels (``* 4`` for the RGBA).
+    width, height : int, pixels
+    segmented, depth : bool
+        Whether to keep the segmentation, and the depth buffer (else they are None, unconverted).
+
+    >>> rgba = [255, 0, 0, 255] * 2 + [0, 0, 255, 255] * 2
+    >>> drawing = to_drawing((tuple(rgba), (0.5,) * 4, (0, 0, 1, 1)), 2, 2, True, True)
+    >>> drawing.image[:, :, 0].tolist(), drawing.segmentation.tolist(), drawing.buffer.dtype
+    ([[255, 255], [0, 0]], [[0, 0], [1, 1]], dtype('float32'))
+    """
+    rgba, buffer, segmentation = buffers
+    # The fork's tuples by the fastest routes measured at 800 px (CPython 3.13): RGBA through
+    # bytearray 7 ms (np.asarray 58 ms, bytes 27 ms), the depth through struct 8 ms (np.asarray
+    # 16 ms, array.array 13 ms), the segmentation through np.fromiter 14 ms (np.asarray 18 ms).
+    if not isinstance(rgba, np.ndarray):
+        rgba = np.frombuffer(bytearray(rgba), dtype=np.uint8)
+        if depth:
+            buffer = np.frombuffer(struct.pack(f"{len(buffer)}f", *buffer), dtype=np.float32)
+        if segmented:
+            segmentation = np.fromiter(segmentation, dtype=np.int32, count=len(segmentation))
     # RGBA to RGB: OpenCV drops the alpha about 40x faster than numpy's strided copy (2.4 ms
     # for 800 px), the same bytes.
-    image = cv2.cvtColor(np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4),
+    image = cv2.cvtColor(np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4),
                          cv2.COLOR_RGBA2RGB)
-    return Drawing(image, np.asarray(seg).reshape(size, size), buffer)
+    return Drawing(image,
+                   np.asarray(segmentation, np.int32).reshape(height, width) if segmented else None,
+                   np.asarray(buffer, np.float32).reshape(height, width) if depth else None)

@@ -26,6 +26,7 @@ import threading
 import numpy as np
 
 from ivrkit.checks import check_choice
+from ivrkit.render.regions import corners, outline, rectangles
 from ivrkit.render.scene import Light, draw, load_world, place, pose, pybullet
 
 #: The values of ``SimConfig.parallel_render``, and the environment variable that sets what
@@ -73,11 +74,14 @@ class PairRenderer:
     views, projections : two sequences of 16 float each
         The cameras' OpenGL matrices.
     parallel : bool
+    full_frame : bool
+        Draw each whole view, not only the rectangles that can show something
+        (:mod:`ivrkit.render.regions`).
     """
 
-    def __init__(self, robot, size, views, projections, *, parallel):
+    def __init__(self, robot, size, views, projections, *, parallel, full_frame=False):
         self.robot, self.size, self.views, self.projections = robot, size, views, projections
-        self.parallel, self._worker = parallel, None
+        self.parallel, self.full_frame, self._worker, self._outline = parallel, full_frame, None, None
 
     @property
     def worker_pid(self):
@@ -92,6 +96,7 @@ class PairRenderer:
         drew the image when ``then`` is :func:`importable` (else both here): returns
         ``(images, results)``.
         """
+        regions = self.regions(client, bodies)
         worker = self._worker
         if worker is not None and worker._owner != os.getpid():
             worker = self._worker = None  # a forked copy of the Sim draws both itself
@@ -99,8 +104,9 @@ class PairRenderer:
         if worker is not None and not worker.closed:
             try:
                 address = importable(then)
-                worker.request(pose(client, bodies), light.ambient, then=address)
-                first = self.draw(client, 0, light).image
+                worker.request(pose(client, bodies), light.ambient, then=address,
+                               regions=regions[1])
+                first = self.draw(client, 0, light, regions=regions[0]).image
                 done = None if then is None else then(first)
                 second, there = worker.result()
                 if then is None:
@@ -121,13 +127,25 @@ class PairRenderer:
                                             specular=light.specular, direction=light.direction)
             except (OSError, RuntimeError):  # no process to be had: draw both here
                 self.parallel = False
-        images = tuple(self.draw(client, camera, light).image for camera in (0, 1))
+        images = tuple(self.draw(client, camera, light, regions=regions[camera]).image
+                       for camera in (0, 1))
         return images if then is None else (images, tuple(then(image) for image in images))
 
-    def draw(self, client, camera, light, flags=None):
-        """One camera here (:func:`draw`)."""
+    def regions(self, client, bodies):
+        """Per camera, the rectangles that can show something of the world in ``client`` now
+        (:func:`~ivrkit.render.regions.rectangles`); ``(None, None)`` with ``full_frame``."""
+        if self.full_frame:
+            return None, None
+        if self._outline is None:
+            self._outline = outline(client, bodies)
+        points = corners(client, self._outline)
+        return tuple(rectangles(points, view, projection, self.size)
+                     for view, projection in zip(self.views, self.projections))
+
+    def draw(self, client, camera, light, flags=None, *, regions=None, depth=False):
+        """One camera here (:func:`draw`), the whole view or only ``regions``."""
         return draw(client, self.size, self.views[camera], self.projections[camera], light,
-                    flags)
+                    flags, regions=regions, depth=depth)
 
     def close(self):
         """Stop the worker, if one runs."""
@@ -169,9 +187,11 @@ class RenderWorker:
         self.pid, self._owner = self._process.pid, os.getpid()
         self._send(_message(b"", settings))
 
-    def request(self, values, ambient, then=None):
+    def request(self, values, ambient, then=None, regions=None):
         """Ask for the camera drawn with the world in the :func:`pose` ``values``, and the light's
         ``ambient`` coefficient; :meth:`result` returns it.
+
+        ``regions``: the rectangles to draw (:func:`draw`'s), or None for the whole view.
 
         ``then``: the ``"module:name"`` of a function (:func:`importable`) to apply to the image
         there; :meth:`result` returns what it gave.
@@ -182,8 +202,10 @@ class RenderWorker:
         # Numbered, so that a reply left unread by an interrupted render is never taken for this
         # one: the number goes up before the request leaves, whatever stops it.
         self._sequence += 1
-        header = [self._sequence, ambient, 0 if then is None else self._functions[then]]
-        message = np.concatenate([header, np.asarray(values, dtype=float)])
+        header = [self._sequence, ambient, 0 if then is None else self._functions[then],
+                  -1 if regions is None else len(regions)]
+        rectangles = np.asarray(regions or [], dtype=float).reshape(-1)
+        message = np.concatenate([header, rectangles, np.asarray(values, dtype=float)])
         self._send(_message(b"R", message.astype("<f8").tobytes()))
 
     def result(self):
@@ -302,9 +324,12 @@ def serve():
             functions.append(_import(message[1:].decode()))
             continue
         values = np.frombuffer(message, dtype="<f8", offset=1)
-        place(client, bodies, values[3:])
+        count = int(values[3])
+        regions = None if count < 0 else [tuple(int(x) for x in values[4 + 4 * k:8 + 4 * k])
+                                          for k in range(count)]
+        place(client, bodies, values[4 + 4 * max(count, 0):])
         light = Light(float(values[1]), diffuse, specular, tuple(direction))
-        image = draw(client, size, view, projection, light).image
+        image = draw(client, size, view, projection, light, regions=regions).image
         extra = _apply(functions[int(values[2])], image)
         try:
             for part in (np.array([values[0], len(extra)], "<f8").tobytes(),
