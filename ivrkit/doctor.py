@@ -195,41 +195,55 @@ def check_pybullet(names=PYBULLET_DISTRIBUTIONS):
     return Check("pybullet", "ok", listed)
 
 
-def check_render(image_size=800):
-    """Can the simulator draw both cameras, and how long does one render take?
+def check_render(image_size=800, *, repeats=3):
+    """Can the simulator draw both cameras, by which path, and how long does one render take?
 
     Parameters
     ----------
     image_size : int, pixels
+    repeats : int
+        Renders timed each way, after one that starts the render worker (the median is given).
 
     Returns
     -------
     Check
-        The detail gives the time and a digest of the pixels: two machines with the same digest
-        drew the same images.
+        The detail gives the time of a render as the kit draws it (only the rectangles that can
+        show something, :mod:`ivrkit.render.regions`) and of whole views (``full_frame=True``),
+        how this pybullet hands back its buffers (NumPy arrays from the official build, Python
+        tuples from the pybullet-arm64 fork, converted to bytes), and a digest of the pixels:
+        two machines with the same digest drew the same images.
 
     >>> check_render(image_size=64).status
     'ok'
     """
     try:
-        from ivrkit.sim import Sim, pybullet
+        from ivrkit.render import BUFFERS
+        from ivrkit.sim import Sim
 
-        with Sim(image_size=image_size) as sim:
-            start = time.perf_counter()
-            images = sim.render()
-            elapsed = time.perf_counter() - start
+        times = []
+        for full_frame in (False, True):
+            with Sim(image_size=image_size, full_frame=full_frame) as sim:
+                images = sim.render()
+                elapsed = []
+                for _ in range(repeats):
+                    start = time.perf_counter()
+                    sim.render()
+                    elapsed.append(time.perf_counter() - start)
+                times.append(sorted(elapsed)[len(elapsed) // 2])
+                if not full_frame:
+                    drawn = images
     except Exception as error:  # whatever broke, the student needs its text and the fix
         return Check("render", "fail", f"{type(error).__name__}: {error}", fix=INSTALL)
     if any(image.shape != (image_size, image_size, 3) or image.min() == image.max()
-           for image in images):
+           for image in drawn):
         return Check("render", "fail", f"the images are blank or of the wrong shape "
-                     f"({images[0].shape}, {images[1].shape})", fix=INSTALL)
-    digest = hashlib.sha256(b"".join(image.tobytes() for image in images)).hexdigest()[:12]
-    detail = (f"two {image_size} px images in {elapsed * 1e3:.0f} ms "
-              f"(pixels sha256 {digest})")
-    if not pybullet.isNumpyEnabled():
-        detail += "; this pybullet build lacks NumPy support, so renders are slower"
-    return Check("render", "ok", detail)
+                     f"({drawn[0].shape}, {drawn[1].shape})", fix=INSTALL)
+    digest = hashlib.sha256(b"".join(image.tobytes() for image in drawn)).hexdigest()[:12]
+    path = ("NumPy arrays (the official pybullet)" if BUFFERS == "numpy" else
+            "Python tuples, converted to bytes (the pybullet-arm64 fork, without NumPy)")
+    return Check("render", "ok", f"two {image_size} px images in {times[0] * 1e3:.0f} ms, "
+                 f"the parts that can show something (whole views: {times[1] * 1e3:.0f} ms); "
+                 f"buffers as {path} (pixels sha256 {digest})")
 
 
 def check_vision(image_size=800, *, joints=(0.0, 0.4, -0.3, 0.6), tolerance=0.05):

@@ -348,6 +348,23 @@ class Sim:
             raise TypeError(f"function must be callable, got {type(function).__name__}")
         return self._renderer.render(self._client, self._bodies, self._light(), then=function)
 
+    def regions(self):
+        """The rectangles of each camera that :meth:`render` draws now (for tests and the bench).
+
+        Returns
+        -------
+        tuple of two lists of (column, row, end_column, end_row)
+            Per camera, the rectangles that can show something (:mod:`ivrkit.render.regions`;
+            ends exclusive); both None with ``full_frame=True``, which draws whole views.
+
+        >>> with Sim(image_size=64) as sim:
+        ...     first, second = sim.regions()
+        >>> all(0 <= c < c1 <= 64 and 0 <= r < r1 <= 64 for c, r, c1, r1 in first + second)
+        True
+        """
+        self._check_open()
+        return self._renderer.regions(self._client, self._bodies)
+
     def segmentation(self):
         """Which part of the world each pixel shows, per camera (for tests and grading only).
 
@@ -365,7 +382,7 @@ class Sim:
         self._check_open()
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
         result = []
-        regions = self._renderer.regions(self._client, self._bodies)
+        regions = self.regions()
         for i in range(2):
             drawing = self._renderer.draw(self._client, i, self._light(), flags,
                                           regions=regions[i], depth=self.config.robot == "black")

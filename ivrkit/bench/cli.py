@@ -13,6 +13,9 @@ student report's figures and the course's requirements:
   with and without the null-space term;
 - speed: renders per camera at 200, 400 and 800 px, the vision tick against bare pybullet renders,
   real-time factors and the solution notebooks' execution times (:mod:`ivrkit.bench.speed`);
+- region: the render pair and the vision tick drawing only what is in the picture against whole
+  views (``full_frame=True``), in one run, and the pixels in which they differ
+  (:mod:`ivrkit.bench.region`; run it in the CPython 3.13 environment for the fork's path);
 - the original's options 4.1 (joint 1 moving) and 4.3 (black joints): every joint's RMSE and
   worst error over two motions under both lights, and each pipeline's ms per frame
   (:mod:`ivrkit.bench.options`; ``--quick`` leaves them out unless ``--only`` names them);
@@ -52,12 +55,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ivrkit.bench import accuracy, grading, options, readme, speed, worlds
+from ivrkit.bench import accuracy, grading, options, readme, region, speed, worlds
 from ivrkit.bench.results import BenchResult, from_json, machine_info, to_json, to_markdown
 
 #: Every section, in the order the table prints them.
 SECTIONS = ("vision", "vision_varying", "vision_sizes", "fk", "control", "render", "tick",
-            "notebooks", "joint1_moving", "black_joints", "worlds", "grading")
+            "region", "notebooks", "joint1_moving", "black_joints", "worlds", "grading")
 
 #: The sections of the original's options 4.1 and 4.3 (:mod:`ivrkit.bench.options`), which
 #: ``--quick`` leaves out unless ``--only`` names them.
@@ -130,6 +133,7 @@ def measure(*, quick=False, sections=None, solutions="solutions", progress=False
         "render": lambda: speed.measure_render(repeats=sizes["render_repeats"],
                                                progress=progress),
         "tick": lambda: speed.measure_tick(ticks=sizes["ticks"], progress=progress),
+        "region": lambda: region.measure_region(ticks=sizes["ticks"], progress=progress),
         "notebooks": lambda: speed.measure_notebooks(solutions, progress=progress),
         "joint1_moving": lambda: options.measure_joint1(
             seconds=sizes["options_seconds"], rate=sizes["options_rate"], progress=progress),

@@ -166,6 +166,11 @@ def machine_info():
             info[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             info[package] = "not installed"
+    if info["pybullet"] == "not installed":  # the fork installs the same module
+        try:
+            info["pybullet"] = f"pybullet-arm64 {metadata.version('pybullet-arm64')}"
+        except metadata.PackageNotFoundError:
+            pass
     return info
 
 
