@@ -16,8 +16,9 @@ import pytest
 from conftest import random_joints
 from ivrkit import Sim, World
 from ivrkit.camera import default_cameras
-from ivrkit.render import (BACKGROUND, CLEAR_BUFFER, CLEAR_SEGMENTATION, FAR, NEAR, Light, draw,
-                           load_world, pybullet, rectangles, to_drawing)
+from ivrkit.render import (BACKGROUND, CLEAR_BUFFER, CLEAR_SEGMENTATION, FAR, NEAR, Light,
+                           corners, draw, load_world, outline, place, pybullet, rectangles,
+                           to_drawing)
 
 SEGMENTED = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
 
@@ -26,31 +27,27 @@ SEGMENTED = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
 DIFFERING_SHARE = 1e-4
 
 
-def region_and_full(sim, camera):
-    """Camera ``camera`` of ``sim`` drawn both ways, with segmentation and depth, and where the
-    rectangles are."""
-    renderer, light = sim._renderer, sim._light()
-    regions = renderer.regions(sim._client, sim._bodies)[camera]
-    part = renderer.draw(sim._client, camera, light, SEGMENTED, regions=regions, depth=True)
-    full = renderer.draw(sim._client, camera, light, SEGMENTED, depth=True)
-    inside = np.zeros(full.image.shape[:2], bool)
+def inside(regions, size):
+    """``(size, size) bool``: the pixels the rectangles cover."""
+    covered = np.zeros((size, size), bool)
     for column, row, end_column, end_row in regions:
-        inside[row:end_row, column:end_column] = True
-    return part, full, inside
+        covered[row:end_row, column:end_column] = True
+    return covered
 
 
-def assert_as_the_full_frame(part, full, inside, what):
+def assert_as_the_full_frame(part, full, covered, what):
+    """Two :class:`~ivrkit.render.Drawing` of one view, drawn in the rectangles and whole."""
     drawn = np.any(full.image != BACKGROUND, axis=2) | (full.segmentation != CLEAR_SEGMENTATION)
-    assert not (drawn & ~inside).any(), f"{what}: the full frame shows something outside"
-    assert (part.image[~inside] == BACKGROUND).all()
-    assert (part.segmentation[~inside] == CLEAR_SEGMENTATION).all()
-    assert (part.buffer[~inside] == CLEAR_BUFFER).all()
-    assert (full.buffer[~inside] == CLEAR_BUFFER).all(), "the renderer clears to another depth"
+    assert not (drawn & ~covered).any(), f"{what}: the full frame shows something outside"
+    assert (part.image[~covered] == BACKGROUND).all()
+    assert (part.segmentation[~covered] == CLEAR_SEGMENTATION).all()
+    assert (part.buffer[~covered] == CLEAR_BUFFER).all()
+    assert (full.buffer[~covered] == CLEAR_BUFFER).all(), "the renderer clears to another depth"
+    limit = max(3, DIFFERING_SHARE * covered.sum())
     differ = np.any(part.image != full.image, axis=2)
-    limit = max(3, DIFFERING_SHARE * inside.sum())
-    assert differ.sum() <= limit, f"{what}: {differ.sum()} of {inside.sum()} pixels differ"
+    assert differ.sum() <= limit, f"{what}: {differ.sum()} of {covered.sum()} pixels differ"
     assert (part.segmentation != full.segmentation).sum() <= limit, what
-    # Depth: the same surface, to a float32 step, wherever the same body is drawn.
+    # Depth: the same surface, to a few float32 steps, wherever the same body is drawn.
     same = part.segmentation == full.segmentation
     steps = np.abs(part.buffer[same] - full.buffer[same]) / np.spacing(np.float32(1.0))
     assert steps.max() <= 4, f"{what}: depth off by {steps.max()} float32 steps"
@@ -61,14 +58,48 @@ def assert_as_the_full_frame(part, full, inside, what):
 def test_the_rectangles_draw_the_full_frame(rng, robot, lighting):
     worlds = (World.original(), World.for_student("s1234567", course="ivr-2027"))
     for world, size in zip(worlds, (200, 800) if lighting == "fixed" else (317, 512)):
-        with Sim(size, lighting, robot=robot, world=world, parallel_render=False) as sim:
+        with Sim(size, lighting, robot=robot, world=world, parallel_render=False) as sim, \
+                Sim(size, lighting, robot=robot, world=world, parallel_render=False,
+                    full_frame=True) as whole:
             for q in random_joints(rng, 2):
-                sim.set_joints(q)
-                sim.step(float(rng.uniform(0.0, 20.0)))
-                for camera in (0, 1):
-                    assert_as_the_full_frame(*region_and_full(sim, camera),
-                                             f"{world.name}, {size} px, camera {camera + 1}, "
-                                             f"q={np.round(q, 2)}, t={sim.t:.2f}")
+                seconds = float(rng.uniform(0.0, 20.0))
+                for each in (sim, whole):
+                    each.set_joints(q)
+                    each.step(seconds)
+                what = f"{world.name}, {size} px, q={np.round(q, 2)}, t={sim.t:.2f}"
+                covered = [inside(regions, size) for regions in sim.regions()]
+                for camera, (got, want) in enumerate(zip(sim.render(), whole.render())):
+                    assert not (np.any(want != BACKGROUND, axis=2) & ~covered[camera]).any()
+                    differ = np.any(got != want, axis=2).sum()
+                    assert differ <= max(3, DIFFERING_SHARE * covered[camera].sum()), (
+                        f"{what}, camera {camera + 1}: {differ} pixels differ")
+                for camera, (masks, expected) in enumerate(zip(sim.segmentation(),
+                                                               whole.segmentation())):
+                    for name in masks:
+                        differ = (masks[name] != expected[name]).sum()
+                        assert differ <= max(3, DIFFERING_SHARE * covered[camera].sum()), (
+                            f"{what}, camera {camera + 1}, {name}: {differ} pixels differ")
+
+
+def test_the_renderer_draws_the_rectangles_as_the_full_frame_with_depth(rng):
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        bodies = load_world(client, "black")
+        shapes = outline(client, bodies)
+        light = Light(0.3, 0.5, 0.05, (1.0, -1.0, 2.0))
+        for size, q in zip((240, 800), random_joints(rng, 2)):
+            place(client, bodies, np.concatenate([q, [0.0], [1.0, 3.0, 7.0, 0, 0, 0, 1],
+                                                  [2.0, -4.0, 1.0, 0, 0, 0, 1]]))
+            for camera in default_cameras(size):
+                view, projection = camera.gl_view_matrix(), camera.gl_projection_matrix(NEAR, FAR)
+                regions = rectangles(corners(client, shapes), view, projection, size)
+                part = draw(client, size, view, projection, light, SEGMENTED, regions=regions,
+                            depth=True)
+                full = draw(client, size, view, projection, light, SEGMENTED, depth=True)
+                assert_as_the_full_frame(part, full, inside(regions, size),
+                                         f"{size} px, q={np.round(q, 2)}")
+    finally:
+        pybullet.disconnect(client)
 
 
 def test_full_frame_draws_the_whole_view_as_pybullet_does(rng):
@@ -77,12 +108,22 @@ def test_full_frame_draws_the_whole_view_as_pybullet_does(rng):
             Sim(120, parallel_render=False) as regions:
         for world in (sim, regions):
             world.set_joints(q)
-        whole = tuple(sim._renderer.draw(sim._client, camera, sim._light()).image
-                      for camera in (0, 1))
-        for got, want in zip(sim.render(), whole):
-            assert np.array_equal(got, want)
-        assert sim._renderer.regions(sim._client, sim._bodies) == (None, None)
-        assert all(regions._renderer.regions(regions._client, regions._bodies))
+        assert sim.regions() == (None, None) and all(regions.regions())
+        client = pybullet.connect(pybullet.DIRECT)
+        try:  # the same pose drawn whole by pybullet itself
+            bodies = load_world(client, "coloured")
+            place(client, bodies, np.concatenate([sim.truth().joints, [0.0],
+                                                  sim.truth().target, [0, 0, 0, 1],
+                                                  sim.truth().box, [0, 0, 0, 1]]))
+            config = sim.config
+            light = Light(config.ambient, config.diffuse, config.specular,
+                          config.light_direction)
+            for got, camera in zip(sim.render(), sim.cameras):
+                want = draw(client, 120, camera.gl_view_matrix(),
+                            camera.gl_projection_matrix(NEAR, FAR), light).image
+                assert np.array_equal(got, want)
+        finally:
+            pybullet.disconnect(client)
 
 
 def test_the_same_calls_give_the_same_pixels_whichever_way(rng):

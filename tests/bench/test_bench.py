@@ -123,6 +123,18 @@ def test_every_speed_row_is_measured(quick):
                 f"{key}/{name}: expected a positive time or ratio, got {row['value']!r}")
 
 
+def test_the_region_rows_time_both_paths_and_count_the_differing_pixels(quick):
+    rows = _rows(quick[0], "region")
+    for name, row in rows.items():
+        if row["unit"] in ("ms", "x"):
+            assert row["value"] is not None and row["value"] > 0, (name, row["value"])
+    share = rows["share of each view drawn"]["value"]
+    assert 0 < share < 25, f"expected the rectangles to cover a few % of each view, got {share}"
+    # At most 1e-4 of the rectangles' pixels may differ (tests/test_regions.py): 100 ppm of them.
+    differ = rows["pixels that differ from the whole views"]["value"]
+    assert 0 <= differ < 100 * share / 100, f"expected a few edge pixels, got {differ} ppm"
+
+
 def test_vision_meets_the_course_with_room_to_spare(quick):
     document, _ = quick
     rows = _rows(document, "vision")
