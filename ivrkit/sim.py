@@ -5,7 +5,9 @@ its client id to every call, so two ``Sim`` objects in one process never interfe
 at 240 Hz with gravity; the joints are driven by position motors with finite gains and force
 limits, so the arm lags a moving command a little, as Gazebo's position controllers did.
 
-Determinism: the same sequence of calls gives the same pixels and the same numbers.
+Determinism: the same sequence of calls gives the same pixels and the same numbers, on every
+pybullet build (the official one and the pybullet-arm64 fork draw the same rectangles of each
+view, :mod:`ivrkit.render.regions`).
 
 >>> import ivrkit
 >>> with ivrkit.Sim(image_size=64) as sim:
@@ -75,9 +77,9 @@ class SimConfig:
         Draw each whole view, as the renderer would unasked. By default (False) only the
         rectangles of each view that can show something of the world are drawn
         (:mod:`ivrkit.render.regions`: the bodies' bounding boxes projected), onto the
-        background the renderer clears to: about a tenth of the pixels, the same image but for
-        a rare pixel one level off where the narrower frustum rounds otherwise, and the same
-        on every pybullet build.
+        background the renderer clears to: about 5 % of the pixels, the same image but for a
+        rare edge pixel (a few in a million) that the narrower frustum rounds the other way,
+        and the same on every pybullet build.
     """
 
     image_size: int = 800
@@ -303,7 +305,9 @@ class Sim:
 
         The first render starts the worker process and draws both cameras here; from the second
         on, the worker draws camera 2 while this process draws camera 1. The pixels are the same
-        either way.
+        either way. Each view is drawn only in the rectangles that can show something
+        (:meth:`regions`), onto the background the renderer clears to; ``full_frame=True``
+        draws whole views.
 
         Returns
         -------

@@ -81,7 +81,8 @@ class PairRenderer:
 
     def __init__(self, robot, size, views, projections, *, parallel, full_frame=False):
         self.robot, self.size, self.views, self.projections = robot, size, views, projections
-        self.parallel, self.full_frame, self._worker, self._outline = parallel, full_frame, None, None
+        self.parallel, self.full_frame = parallel, full_frame
+        self._worker, self._outline = None, None
 
     @property
     def worker_pid(self):
