@@ -5,7 +5,9 @@ its client id to every call, so two ``Sim`` objects in one process never interfe
 at 240 Hz with gravity; the joints are driven by position motors with finite gains and force
 limits, so the arm lags a moving command a little, as Gazebo's position controllers did.
 
-Determinism: the same sequence of calls gives the same pixels and the same numbers.
+Determinism: the same sequence of calls gives the same pixels and the same numbers, on every
+pybullet build (the official one and the pybullet-arm64 fork draw the same rectangles of each
+view, :mod:`ivrkit.render.regions`).
 
 >>> import ivrkit
 >>> with ivrkit.Sim(image_size=64) as sim:
@@ -71,6 +73,13 @@ class SimConfig:
         ``"auto"``: as the environment variable ``IVRKIT_PARALLEL_RENDER`` says (``0`` off,
         ``1`` on), else on when this process may use more than one core. The grader turns it
         off when ``--jobs`` runs several kernels at once.
+    full_frame : bool
+        Draw each whole view, as the renderer would unasked. By default (False) only the
+        rectangles of each view that can show something of the world are drawn
+        (:mod:`ivrkit.render.regions`: the bodies' bounding boxes projected), onto the
+        background the renderer clears to: about 5 % of the pixels, the same image but for a
+        rare edge pixel (a few in a million) that the narrower frustum rounds the other way,
+        and the same on every pybullet build.
     """
 
     image_size: int = 800
@@ -86,6 +95,7 @@ class SimConfig:
     specular: float = 0.05
     light_direction: tuple = (1.0, -1.0, 2.0)
     parallel_render: object = "auto"
+    full_frame: bool = False
 
     def __post_init__(self):
         check_int("image_size", self.image_size, low=16, high=4096)
@@ -105,6 +115,8 @@ class SimConfig:
         if not (isinstance(self.parallel_render, bool) or self.parallel_render == "auto"):
             raise ValueError(f"parallel_render must be one of {PARALLEL_MODES!r}, "
                              f"got {self.parallel_render!r}")
+        if not isinstance(self.full_frame, bool):
+            raise TypeError(f"full_frame must be True or False, got {self.full_frame!r}")
 
 
 @dataclass(frozen=True)
@@ -203,7 +215,8 @@ class Sim:
                             for cam in self.cameras]
         self._renderer = PairRenderer(self.config.robot, self.config.image_size, self._view,
                                       self._projection,
-                                      parallel=parallel_wanted(self.config.parallel_render))
+                                      parallel=parallel_wanted(self.config.parallel_render),
+                                      full_frame=self.config.full_frame)
         self._command = np.zeros(4)
         self._drive()
         self._place_targets()
@@ -292,7 +305,9 @@ class Sim:
 
         The first render starts the worker process and draws both cameras here; from the second
         on, the worker draws camera 2 while this process draws camera 1. The pixels are the same
-        either way.
+        either way. Each view is drawn only in the rectangles that can show something
+        (:meth:`regions`), onto the background the renderer clears to; ``full_frame=True``
+        draws whole views.
 
         Returns
         -------
@@ -337,6 +352,23 @@ class Sim:
             raise TypeError(f"function must be callable, got {type(function).__name__}")
         return self._renderer.render(self._client, self._bodies, self._light(), then=function)
 
+    def regions(self):
+        """The rectangles of each camera that :meth:`render` draws now (for tests and the bench).
+
+        Returns
+        -------
+        tuple of two lists of (column, row, end_column, end_row)
+            Per camera, the rectangles that can show something (:mod:`ivrkit.render.regions`;
+            ends exclusive); both None with ``full_frame=True``, which draws whole views.
+
+        >>> with Sim(image_size=64) as sim:
+        ...     first, second = sim.regions()
+        >>> all(0 <= c < c1 <= 64 and 0 <= r < r1 <= 64 for c, r, c1, r1 in first + second)
+        True
+        """
+        self._check_open()
+        return self._renderer.regions(self._client, self._bodies)
+
     def segmentation(self):
         """Which part of the world each pixel shows, per camera (for tests and grading only).
 
@@ -354,8 +386,10 @@ class Sim:
         self._check_open()
         flags = pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
         result = []
+        regions = self.regions()
         for i in range(2):
-            drawing = self._renderer.draw(self._client, i, self._light(), flags)
+            drawing = self._renderer.draw(self._client, i, self._light(), flags,
+                                          regions=regions[i], depth=self.config.robot == "black")
             image, seg = drawing.image, drawing.segmentation
             body = seg & ((1 << 24) - 1)
             link = (seg >> 24) - 1
