@@ -102,7 +102,7 @@ def part_clearances(spheres, box):
     ----------
     spheres : dict of str -> (3,) or (n, 3) float, m
         Centres of ``"yellow"``, ``"blue"``, ``"green"`` and ``"red"``, as in
-        ``Sim.truth().spheres`` or :func:`ivrkit.kinematics.joint_positions`.
+        ``Sim.truth().spheres`` or :func:`ivrkit.world.arm.sphere_positions`.
     box : (3,) or (n, 3) float, m
         The box's centre(s).
 
@@ -118,8 +118,8 @@ def part_clearances(spheres, box):
     ValueError
         On missing spheres, wrong shapes or values that are not finite.
 
-    >>> from ivrkit import kinematics
-    >>> gaps = part_clearances(kinematics.joint_positions([0.0, 0.0, 0.0, 0.0]), [1.0, 0.0, 8.0])
+    >>> from ivrkit.world import arm
+    >>> gaps = part_clearances(arm.sphere_positions([0.0, 0.0, 0.0, 0.0]), [1.0, 0.0, 8.0])
     >>> round(gaps["link3"], 6), round(gaps["red"], 6)  # link 3 (r 0.1) passes 0.8 m from it
     (0.7, 0.7)
     """
@@ -158,8 +158,8 @@ def arm_clearance(spheres, box):
     ValueError
         On missing spheres, wrong shapes or values that are not finite.
 
-    >>> from ivrkit import kinematics
-    >>> round(arm_clearance(kinematics.joint_positions([0.0, 0.0, 0.0, 0.0]), [1.0, 0.0, 8.0]), 6)
+    >>> from ivrkit.world import arm
+    >>> round(arm_clearance(arm.sphere_positions([0.0, 0.0, 0.0, 0.0]), [1.0, 0.0, 8.0]), 6)
     0.7
     """
     gaps = part_clearances(spheres, box)

@@ -1,12 +1,10 @@
-"""Tests of ivrkit.law: the control law's pieces on seeded random inputs, and that the closed
-loop's controller and the world's predictor take the same step from them (one law, not two)."""
+"""Tests of ivrkit.law: the control law's pieces on seeded random inputs. (The world's predictor
+no longer shares them: it uses the simulator's own inverse kinematics, see tests/test_world.py.)"""
 
 import numpy as np
 import pytest
 
-from ivrkit import control, geometry, kinematics, law
-from ivrkit.world import World
-from ivrkit.world.predict import kinematic_follow
+from ivrkit import geometry, kinematics, law
 
 LIMITS = np.asarray(geometry.JOINT_LIMITS)
 
@@ -65,29 +63,3 @@ def test_a_link_point_inside_the_box_is_pushed_away_from_its_centre(rng):
         before = np.linalg.norm(points[i] - centre)
         after = np.linalg.norm(law.link_samples(q + step, 4)[0][i] - centre)
         assert after > before, f"q={q}: point {i} should leave the centre, {before} -> {after}"
-
-
-@pytest.mark.parametrize("world", [World.original(box="near"),
-                                   World.for_student("s1", course="ivr")], ids=str)
-def test_the_predictor_takes_the_kit_controllers_step_at_every_tick(world):
-    """kinematic_follow replayed tick by tick with control.pinv_controller gives the same q."""
-    run = kinematic_follow(world.target_position, world.box_position, seconds=6.0,
-                           nullspace=True)
-    substeps = 6  # command_rate / rate, kinematic_follow's defaults
-    for k in range(len(run.t) - 1):
-        recent = slice(max(0, k - 4), k + 1)  # its velocity window of 5
-        q = run.q[k]
-        tick = tick_at(world, run.t, recent, q)
-        qdot = control.pinv_controller(tick, nullspace=True)
-        for _ in range(substeps):
-            q = np.clip(q + qdot * 0.1 / substeps, LIMITS[:, 0], LIMITS[:, 1])
-        assert np.array_equal(q, run.q[k + 1]), (
-            f"tick {k}: the predictor's q {run.q[k + 1]} is not the controller's {q}")
-
-
-def tick_at(world, t, recent, q):
-    """The tick the kit's controller would see with perfect estimates."""
-    return control.Tick(q=q, end_effector=kinematics.forward_kinematics(q), t=t[recent][-1],
-                        target=world.target_position(t[recent][-1]),
-                        box=world.box_position(t[recent][-1]), recent_t=t[recent],
-                        recent_target=np.array([world.target_position(s) for s in t[recent]]))

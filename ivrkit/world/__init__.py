@@ -4,9 +4,11 @@ The modules, in the order a world is made:
 
 - :mod:`ivrkit.world.parts` — its parts, each callable in time: :class:`JointSignals`,
   :class:`Orbit`, :class:`LightSweep`;
+- :mod:`ivrkit.world.arm` — the arm's kinematics as the simulator computes them (pybullet's
+  link states, Jacobian and inverse kinematics: never the kit's answers);
 - :mod:`ivrkit.world.invariants` — what every world must satisfy, measured with margins
-  (:func:`world_invariants`), and the cheap kinematic loop that predicts whether avoiding the
-  box matters (:func:`kinematic_follow`);
+  (:func:`world_invariants`); :mod:`ivrkit.world.predict`, the cheap kinematic loop that
+  predicts whether avoiding the box matters (:func:`kinematic_follow`);
 - :mod:`ivrkit.world.visibility` — what each camera sees of the arm and the target, by
   ray-casting (for the invariants of the configurations and of the target's view);
 - :mod:`ivrkit.world.draw` — the ranges a student's world is drawn from, and the drawing;
@@ -14,8 +16,9 @@ The modules, in the order a world is made:
   the default everywhere) and :meth:`World.for_student` (a seeded variant).
 
 This package lists the names a world is made of; the invariants, the predictor and the drawing
-are imported from their modules (they load SymPy, through :mod:`ivrkit.kinematics`, so
-``import ivrkit`` leaves them until a student's world is drawn or checked).
+are imported from their modules (they start a pybullet client of their own, so ``import ivrkit``
+leaves them until a student's world is drawn or checked). They use only the simulator, so the
+student kit (which holds no answer) draws the same world for an id as the grader does.
 
 >>> World.original().name
 'original'

@@ -33,9 +33,9 @@ import math
 
 import numpy as np
 
-from ivrkit import geometry, kinematics
+from ivrkit import geometry
 from ivrkit.clearance import BOX_HALF_SIZE
-from ivrkit.world import invariants
+from ivrkit.world import arm, invariants
 from ivrkit.world.parts import JointSignals, LightSweep, Orbit
 from ivrkit.world.predict import kinematic_follow
 
@@ -195,7 +195,7 @@ def _box(rng, target, plain):
     gap, other = rng.uniform(*BOX_GAP), rng.uniform(*BOX_RADII)
     theta, spin = rng.uniform(0, 2 * math.pi), rng.uniform(0, 2 * math.pi)
     point, velocity, radius = _link_point(plain.q, tick, along, plain.t[1] - plain.t[0])
-    spheres = kinematics.joint_positions(plain.q[tick], check=False)
+    spheres = arm.sphere_positions(plain.q[tick])
     axis = spheres["red"] - spheres["blue"]
     swing = np.cross(axis / np.linalg.norm(axis), point - spheres["blue"])
     if np.linalg.norm(swing) < 0.3:  # the arm is nearly straight: the null space cannot help
@@ -216,7 +216,7 @@ def _box(rng, target, plain):
 def _link_point(q, tick, along, dt):
     """Position (3,) and velocity (3,) of the point ``along`` links 2–3, and its link's radius."""
     def at(k):
-        spheres = kinematics.joint_positions(q[k], check=False)
+        spheres = arm.sphere_positions(q[k])
         if along <= 1:
             return spheres["blue"] + along * (spheres["green"] - spheres["blue"])
         return spheres["green"] + (along - 1) * (spheres["red"] - spheres["green"])

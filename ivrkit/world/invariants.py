@@ -14,7 +14,8 @@ margin by which it keeps it, so tests and the benchmark can assert and print the
 - **avoidance matters**: following the target without avoidance, links 2 and 3 come within
   :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
   least :data:`NULLSPACE_GAIN` and tracks as well. Both are predicted by
-  :func:`kinematic_follow`, the kit's control law on a perfect arm and perfect estimates;
+  :func:`ivrkit.world.predict.kinematic_follow`, pybullet's inverse kinematics on a perfect
+  arm and the true target;
 - **the target stays in view**: on task 2.1's motion the arm never covers more than a quarter
   of the target's disc in either camera (:data:`TARGET_VISIBLE`);
 - **configurations** keep every sphere above the floor and each sphere visible, in at least
@@ -33,11 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import geometry, kinematics
+from ivrkit import geometry
 from ivrkit.camera import default_cameras
 from ivrkit.clearance import BOX_HALF_SIZE
 from ivrkit.workspace import workspace_distance
-from ivrkit.world import predict, visibility
+from ivrkit.world import arm, predict, visibility
 
 #: The floor: the plane of the white base disc, under the yellow sphere (z = -0.7), m.
 FLOOR = -geometry.SPHERE_RADII["yellow"]
@@ -163,7 +164,7 @@ def signal_invariants(signals, name):
 
 def _sphere_heights(q):
     """``(n, 3)`` height of the blue, green and red spheres' bottoms above the floor, m."""
-    points = kinematics.joint_positions(q, check=False)
+    points = arm.sphere_positions(q)
     return (np.stack([points[c][:, 2] for c in geometry.SPHERE_COLOURS[1:]], axis=1)
             - _RADII[1:] - FLOOR)
 

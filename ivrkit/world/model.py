@@ -194,7 +194,7 @@ class World:
         ...
         ValueError: student_id must be a non-empty string without spaces at its ends, got ' s1'
         """
-        from ivrkit.world import draw  # on first use: it loads SymPy, import ivrkit does not
+        from ivrkit.world import draw  # on first use: it starts a pybullet client, import ivrkit does not
 
         student_id, course = _label("student_id", student_id), _label("course", course)
         text = SEED_TEXT.format(course=course, student_id=student_id)

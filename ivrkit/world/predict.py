@@ -1,36 +1,40 @@
-"""The kit's control loop on a perfect arm with perfect estimates: a cheap predictor of runs.
+"""A cheap predictor of notebook 07's runs: the simulator's own inverse kinematics, no physics.
 
-:func:`kinematic_follow` runs the control law of :func:`ivrkit.control.follow_target` (the
-damped pseudo-inverse, the target's velocity from its last five positions, the null-space
-avoidance of links 2 and 3) with the true target and box and no physics: the arm is where it
-is commanded. It takes a fraction of a second, so :meth:`ivrkit.World.for_student` can predict,
-for every draw, how close the arm comes to the box with and without the null space; the real
-loop (pybullet, and vision) is measured against it by the tests and the benchmark.
+:func:`kinematic_follow` follows the true target from q = 0 on a perfect arm (the arm is where
+it is put), tick by tick, with pybullet's inverse kinematics (:mod:`ivrkit.world.arm`), and
+optionally steps the joints up the gradient of the links' clearance from the box before each
+solve, so that the solve keeps the end effector on its goal and the step moves only what the
+end effector does not need: the null space. It takes a fraction of a second, so
+:meth:`ivrkit.World.for_student` can predict, for every draw, how close links 2 and 3 come to
+the box with and without avoidance; the real loop (pybullet's physics, vision and the
+students' controllers) is measured against it by the tests and the benchmark.
 
-The law's pieces are the controller's own, from :mod:`ivrkit.law` (the world sits below
-:mod:`ivrkit.control` in the kit's layers, so both take them from there). Its defaults are
-:class:`ivrkit.control.ControlConfig`'s.
+It uses the simulator and nothing of the kit's answers (no forward kinematics of the kit's,
+no pseudo-inverse, no control law), so a student's laptop draws the same world as the grader.
 
 >>> from ivrkit.world import World
 >>> world = World.original()
 >>> run = kinematic_follow(world.target_position, world.box_position, seconds=2.0)
->>> run.q.shape, round(float(run.clearance.min()), 2)
-((20, 4), 1.52)
+>>> run.q.shape, round(float(run.clearance.min()), 1)
+((20, 4), 1.5)
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import geometry, kinematics
+from ivrkit import geometry
 from ivrkit.checks import check_number
-from ivrkit.clearance import part_clearances
-from ivrkit.law import avoidance_gradient, fitted_velocity, task_joint_velocity
+from ivrkit.clearance import box_offset, part_clearances
 from ivrkit.workspace import workspace_distance
+from ivrkit.world import arm
 
 _LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
 #: The parts of the arm that make up "links 2 and 3" (the elbow's sphere joins them).
 LINK_PARTS = ("link2", "green", "link3")
+#: Where the clearance's gradient samples links 2 and 3: fractions along each.
+_ALONG = np.linspace(0.0, 1.0, 6)
+_STEP = 1e-3  # rad: the central differences of the clearance's gradient
 
 
 @dataclass(frozen=True, repr=False)
@@ -41,7 +45,7 @@ class KinematicRun:
     ----------
     t : (n,) float, s
     q : (n, 4) float, radians
-        The commanded (and, here, actual) joint angles.
+        The joint angles (here the commanded ones are the actual ones).
     clearance : (n,) float, m
         Gap between the whole arm and the box (as ``Run.clearance``).
     link_clearance : (n,) float, m
@@ -61,32 +65,36 @@ class KinematicRun:
                 f"{float(self.clearance.min()):.3f} m)")
 
 
-def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, command_rate=60.0,
-                     kp=2.5, kd=1.0, damping=0.3, avoid_gain=1.5, avoid_softness=0.3, window=5):
-    """Follow ``target`` from q = 0 with the kit's law, on a perfect arm; measure the clearance.
+def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, kp=2.5,
+                     avoid_gain=1.5, avoid_softness=0.3):
+    """Follow ``target`` from q = 0 with pybullet's inverse kinematics; measure the clearance.
+
+    At each tick :math:`t_k` the end effector's goal is where the target goes next, less what
+    is left of the present miss after a decay of :math:`e^{-k_p \\Delta t}`:
 
     .. math::
 
-        \\dot q = J^*(q)\\,(K_d \\dot x_d + K_p (p - \\mathrm{FK}(q)))
-                  \\;[\\,+ (I - J^* J)\\,\\dot q_0\\,]
+        g_k = p(t_{k+1}) + e^{-k_p \\Delta t}\\,(x(q_k) - p(t_k)), \\qquad
+        q_{k+1} = \\mathrm{IK}(g_k \\mid \\text{from } q_k + \\Delta t\\, k_0 \\nabla_q w(q_k))
 
-    with :math:`\\dot x_d` the slope of the target's last ``window`` positions and
-    :math:`\\dot q_0` the avoidance gradient of :func:`ivrkit.control.avoidance_velocity`; the
-    goal is the target itself (no keep-out).
+    with :math:`w` the smooth minimum (softness :math:`\\sigma`) of the gaps between the box and
+    points along links 2 and 3 and its gradient by central differences of pybullet's link
+    states; without ``nullspace`` the solve starts from :math:`q_k` itself.
 
     Parameters
     ----------
-    target, box : callable t -> (3,) float, m
+    target, box : callable t -> (3,) or (n, 3) float, m
         The target's and the box's positions (e.g. a world's ``target_position``).
     seconds : float, > 0
     nullspace : bool
-        Add the null-space avoidance term.
-    rate, command_rate : float, Hz
-        Ticks per second, and integration steps per second between them.
-    kp, kd, damping, avoid_gain, avoid_softness : float
-        As in :class:`ivrkit.control.ControlConfig`.
-    window : int
-        Target positions the velocity is fitted to.
+        Step up the clearance's gradient before each solve.
+    rate : float, Hz
+        Ticks per second.
+    kp : float, 1/s
+        How fast a miss decays.
+    avoid_gain, avoid_softness : float, rad/s per m and m
+        :math:`k_0` and :math:`\\sigma` (as ``ControlConfig``'s ``avoid_gain`` and
+        ``avoid_softness``).
 
     Returns
     -------
@@ -105,22 +113,36 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, c
     """
     seconds = check_number("seconds", seconds, low=0, low_open=True)
     rate = check_number("rate", rate, low=0, low_open=True)
-    ticks, dt = max(1, round(seconds * rate)), 1 / rate
-    substeps = max(1, round(command_rate / rate))
+    dt = 1 / rate
+    t = np.arange(max(1, round(seconds * rate))) * dt
+    goals = np.asarray(target(np.append(t, t[-1] + dt)), dtype=float)
+    boxes = np.asarray(box(t), dtype=float)
+    decay = np.exp(-kp * dt)
     q = np.zeros(4)
-    times, seen, rows = [], [], []
-    for k in range(ticks):
-        t = k * dt
-        p, b = np.asarray(target(t), float), np.asarray(box(t), float)
-        times, seen = (times + [t])[-window:], (seen + [p])[-window:]
-        rows.append((t, q.copy(), p, b))
-        velocity = fitted_velocity(np.array(times), np.array(seen))
-        task = kd * velocity + kp * (p - kinematics.forward_kinematics(q, check=False))
-        qdot0 = avoidance_gradient(q, b, avoid_gain, avoid_softness) if nullspace else None
-        qdot = task_joint_velocity(q, task, damping, qdot0)
-        for _ in range(substeps):
-            q = np.clip(q + qdot * dt / substeps, _LIMITS[:, 0], _LIMITS[:, 1])
-    return _measured(*(np.array(column) for column in zip(*rows)))
+    rows = []
+    for k in range(len(t)):
+        rows.append(q)
+        miss = arm.end_effector(q) - goals[k]
+        start = q + dt * avoid_gain * _clearance_gradient(q, boxes[k], avoid_softness) if (
+            nullspace) else q
+        q = arm.inverse_kinematics(goals[k + 1] + decay * miss, start)
+    return _measured(t, np.array(rows), goals[:-1], boxes)
+
+
+def _clearance_gradient(q, box, softness):
+    """``(4,)``: the gradient in q of the smooth minimum gap of links 2 and 3 to ``box``, m/rad."""
+    rows = np.vstack([q + _STEP * np.eye(4), q - _STEP * np.eye(4)])
+    spheres = arm.sphere_positions(rows)
+    blue, green, red = spheres["blue"], spheres["green"], spheres["red"]
+    points = np.stack([blue + s * (green - blue) for s in _ALONG]
+                      + [green + s * (red - green) for s in _ALONG[1:-1]], axis=1)
+    radii = np.repeat(geometry.LINK_RADII[1:], [len(_ALONG), len(_ALONG) - 2])
+    gaps = np.linalg.norm(box_offset(points.reshape(-1, 3), box), axis=1).reshape(
+        points.shape[:2]) - radii
+    nearest = gaps.min(axis=1)
+    smooth = nearest - softness * np.log(
+        np.exp(-(gaps - nearest[:, None]) / softness).sum(axis=1))
+    return (smooth[:4] - smooth[4:]) / (2 * _STEP)
 
 
 def rescore(run, target, box):
@@ -132,15 +154,16 @@ def rescore(run, target, box):
     >>> from ivrkit.world import World
     >>> world = World.original()
     >>> run = kinematic_follow(world.target_position, world.target_position, seconds=1.0)
-    >>> round(float(rescore(run, world.target_position, world.box_position).clearance.min()), 2)
+    >>> round(float(rescore(run, world.target_position, world.box_position).clearance.min()), 1)
     1.8
     """
     return _measured(run.t, run.q, target(run.t), box(run.t))
 
 
 def _measured(t, qs, targets, boxes):
-    gaps = part_clearances(kinematics.joint_positions(qs, check=False), boxes)
-    distance = np.linalg.norm(kinematics.forward_kinematics(qs, check=False) - targets, axis=1)
+    spheres = arm.sphere_positions(qs)
+    gaps = part_clearances(spheres, boxes)
+    distance = np.linalg.norm(spheres["red"] - targets, axis=1)
     return KinematicRun(t=t, q=qs, clearance=np.min(list(gaps.values()), axis=0),
                         link_clearance=np.min([gaps[name] for name in LINK_PARTS], axis=0),
                         tracking_error=distance - workspace_distance(targets))

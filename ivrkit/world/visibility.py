@@ -14,8 +14,9 @@ Positions in metres, world frame.
 
 import numpy as np
 
-from ivrkit import geometry, kinematics
+from ivrkit import geometry
 from ivrkit.camera import default_cameras
+from ivrkit.world.arm import sphere_positions
 
 _CAMERAS = default_cameras(800)
 _RADII = np.array([geometry.SPHERE_RADII[c] for c in geometry.SPHERE_COLOURS])
@@ -31,7 +32,7 @@ _BALL_RADII = np.concatenate([_RADII] + [np.full(len(f), r) for _, _, r, f in LI
 
 def _maybe_covered(q, targets):
     """``(n,)`` bool: where some ball of the arm, nearer a camera, overlaps the target's disc."""
-    points = kinematics.joint_positions(q, check=False)
+    points = sphere_positions(q)
     balls = [points[c] for c in geometry.SPHERE_COLOURS]
     for start, end, _, fractions in LINK_BALLS:
         balls += [points[start] + s * (points[end] - points[start]) for s in fractions]
@@ -51,7 +52,7 @@ def _maybe_covered(q, targets):
 
 def _arm_balls(q, target):
     """The arm as balls (its spheres, and its links as chains of balls), then the target."""
-    spheres = kinematics.joint_positions(q, check=False)
+    spheres = sphere_positions(q)
     centres = [spheres[c] for c in geometry.SPHERE_COLOURS]
     for start, end, _, fractions in LINK_BALLS:
         centres += [spheres[start] + s * (spheres[end] - spheres[start]) for s in fractions]
