@@ -232,45 +232,55 @@ def check_render(image_size=800):
     return Check("render", "ok", detail)
 
 
-def check_vision(image_size=800, *, joints=(0.0, 0.4, -0.3, 0.6), tolerance=0.05):
-    """Does one vision step find the spheres and the joint angles in a rendered pair of images?
+def check_vision(image_size=800, *, joints=(0.0, 0.4, -0.3, 0.6), tolerance=2.0):
+    """Do the cameras show each sphere where the simulator puts it?
+
+    Each sphere's pixels in each camera (``Sim.segmentation``) are averaged and compared with
+    the projection of its true centre (:meth:`ivrkit.Camera.project`): a renderer or camera
+    model out of step with the other moves them apart.
 
     Parameters
     ----------
     image_size : int, pixels
     joints : (4,) float, radians
-        Where the arm is placed.
-    tolerance : float, radians
-        The largest error in q2, q3, q4 that counts as working (the kit's is about 0.005).
+        Where the arm is placed (every sphere in full view of both cameras).
+    tolerance : float, pixels
+        The largest distance that counts as working (a sphere's disc averages to within a
+        fraction of a pixel of its centre's projection).
 
     Returns
     -------
     Check
-        The time of :func:`ivrkit.vision.locate_spheres` and :func:`ivrkit.vision.joint_angles`
-        together, and their largest error against the simulator's truth.
+        The time of the segmentation, and the largest distance.
 
     >>> check_vision(image_size=400).status
     'ok'
     """
     try:
-        from ivrkit import vision
+        import numpy as np
+
         from ivrkit.sim import Sim
 
         with Sim(image_size=image_size) as sim:
             sim.set_joints(joints)
-            images, truth = sim.render(), sim.truth().joints[1:]
+            truth = sim.truth()
             start = time.perf_counter()
-            angles = vision.joint_angles(vision.locate_spheres(images, sim.cameras))
+            masks = sim.segmentation()
             elapsed = time.perf_counter() - start
+            error = 0.0
+            for camera, mask in zip(sim.cameras, masks):
+                for colour, centre in truth.spheres.items():
+                    v, u = np.nonzero(mask[colour])
+                    seen = np.array([u.mean(), v.mean()]) if len(u) else np.full(2, np.inf)
+                    error = max(error, float(np.linalg.norm(seen - camera.project(centre))))
     except Exception as error:  # whatever broke, the student needs its text and the fix
         return Check("vision", "fail", f"{type(error).__name__}: {error}", fix=INSTALL)
-    error = float(max(abs(angles - truth)))
     if not error <= tolerance:
-        return Check("vision", "fail", f"q2, q3, q4 off by {error:.3f} rad, more than the "
-                     f"{tolerance} rad tolerance",
+        return Check("vision", "fail", f"a sphere shows {error:.2f} px from its centre's "
+                     f"projection, more than the {tolerance} px tolerance",
                      fix="pip install --force-reinstall -r environment.txt")
-    return Check("vision", "ok", f"locate_spheres + joint_angles in {elapsed * 1e3:.0f} ms; "
-                 f"q2, q3, q4 within {error:.3f} rad of the truth")
+    return Check("vision", "ok", f"both cameras' segmentation in {elapsed * 1e3:.0f} ms; "
+                 f"every sphere within {error:.2f} px of its centre's projection")
 
 
 def check_widgets(versions=None):

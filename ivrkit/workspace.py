@@ -103,7 +103,7 @@ def nearest_reachable(points):
     plane, relative = _to_plane(rows)
     nearest = _nearest_in_plane(plane)
     # Back to 3-D in the point's own half-plane (any half-plane for a point on the axis).
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         direction = np.where(plane[:, :1] > 0, relative[:, :2] / plane[:, :1], [[1.0, 0.0]])
     out = np.column_stack([nearest[:, 0:1] * direction, nearest[:, 1]]) + SHELL_CENTRE
     return out[0] if single else out

@@ -76,7 +76,7 @@ def test_render_and_vision_work_and_report_their_time():
     assert re.search(r"two 200 px images in \d+ ms", render.detail), render.detail
     vision = doctor.check_vision(image_size=400)
     assert vision.status == "ok", vision
-    assert re.search(r"in \d+ ms; q2, q3, q4 within 0\.0\d\d rad", vision.detail), vision.detail
+    assert re.search(r"in \d+ ms; every sphere within [01]\.\d\d px", vision.detail), vision.detail
 
 
 def test_the_render_digest_is_the_same_every_time():

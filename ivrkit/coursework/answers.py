@@ -38,8 +38,10 @@ def listed_answers(cell):
 def resolve_name(dotted):
     """Return what a dotted name (``"numpy.linalg.norm"``) or ``"module:path"`` names, or None.
 
-    >>> resolve_name("ivrkit.kinematics.jacobian").__name__
+    >>> resolve_name("ivrkit.world.arm.jacobian").__name__
     'jacobian'
+    >>> resolve_name("ivrkit.no_such_module.f") is None
+    True
     """
     module, _, path = dotted.partition(":")
     parts = dotted.split(".") if not path else [module, *path.split(".")]
@@ -48,8 +50,11 @@ def resolve_name(dotted):
             value = importlib.import_module(".".join(parts[:cut]))
         except ImportError:
             continue
-        for part in parts[cut:]:
-            value = getattr(value, part, None)
+        try:
+            for part in parts[cut:]:
+                value = getattr(value, part, None)
+        except ImportError:  # `ivrkit.vision` in the student kit, which does not hold it
+            return None
         return value
     return None
 

@@ -4,10 +4,15 @@
 
 - ``notebooks/``: the student notebooks (as the release step writes them: no solution, no
   hidden test, no output);
-- ``wheels/ivrkit-<version>-py3-none-any.whl``: the kit itself, built from this checkout (ivrkit
-  is not on a package index), holding the package and its data, never ``solutions/`` or tests;
-- ``environment.txt``: the same pinned requirements as the repository's, installing ivrkit
-  from that wheel instead of from the checkout;
+- ``wheels/ivrkit-<version>-py3-none-any.whl``: the student side of ivrkit, built from this
+  checkout (ivrkit is not on a package index): the modules that set the work (the world,
+  ``Sim``, cameras and rendering, trajectories, the recorder, plots, the stand-ins, the student
+  side of coursework) and their data, listed once, in ``pyproject.toml``'s import-linter
+  contract "Student side" (:func:`student_modules`), which also proves that none of them
+  imports a module that answers an exercise. Never the vision pipeline, kinematics, control,
+  the law, bench, grading, ``solutions/`` or tests; its long description is the kit's README;
+- ``environment.txt``: the repository's pinned requirements less what only instructors need
+  (:data:`INSTRUCTORS_ONLY`), installing ivrkit from that wheel instead of from the checkout;
 - ``README.md``: for students: install, open, check your work, submit.
 
 Nothing else is copied: no ``solutions/``, no grading data, no tests.
@@ -18,7 +23,13 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
+
+#: The import-linter contract whose source modules are the student side (its name starts so).
+STUDENT_CONTRACT = "Student side"
+#: Requirements of the repository's environment.txt that the kit leaves out: grading's own.
+INSTRUCTORS_ONLY = ("copydetect", "nbgrader")
 
 
 STUDENT_README = """# {course}: the coursework kit
@@ -66,8 +77,78 @@ def project_root():
     return here if (here / "pyproject.toml").is_file() else None
 
 
-def build_wheel(destination, *, root=None):
-    """Build ivrkit's wheel into ``destination``; return its path.
+def student_modules(root):
+    """The student side's modules, as ``pyproject.toml``'s "Student side" contract lists them.
+
+    Parameters
+    ----------
+    root : str or Path
+        The checkout.
+
+    Returns
+    -------
+    list of str
+        Dotted names (a package stands for all its modules).
+
+    Raises
+    ------
+    ValueError
+        If ``pyproject.toml`` has no such contract.
+
+    >>> "ivrkit.world" in student_modules(project_root())
+    True
+    >>> "ivrkit.vision" in student_modules(project_root())
+    False
+    """
+    settings = tomllib.loads((Path(root) / "pyproject.toml").read_text(encoding="utf-8"))
+    for contract in settings.get("tool", {}).get("importlinter", {}).get("contracts", []):
+        if contract.get("name", "").startswith(STUDENT_CONTRACT):
+            return list(contract["source_modules"])
+    raise ValueError(f"pyproject.toml in {root} must have an import-linter contract named "
+                     f"{STUDENT_CONTRACT!r}..., got none")
+
+
+def student_files(root):
+    """The files of the student kit's package: the student side's modules, their data, and
+    the ``__init__.py`` of every package above them (relative paths, sorted).
+
+    >>> files = student_files(project_root())
+    >>> "ivrkit/world/arm.py" in files, "ivrkit/coursework/__init__.py" in files
+    (True, True)
+    >>> any(name.startswith(("ivrkit/vision/", "ivrkit/grading/")) for name in files)
+    False
+    """
+    root = Path(root)
+    files = {"ivrkit/__init__.py", "ivrkit/__main__.py"}
+    for dotted in student_modules(root):
+        path = root.joinpath(*dotted.split("."))
+        parts = dotted.split(".")
+        for k in range(1, len(parts)):
+            files.add("/".join(parts[:k]) + "/__init__.py")
+        if path.is_dir():
+            files |= {p.relative_to(root).as_posix() for p in path.rglob("*")
+                      if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+        else:
+            files.add(path.with_suffix(".py").relative_to(root).as_posix())
+    return sorted(files)
+
+
+def build_wheel(destination, *, root=None, readme=None):
+    """Build the student kit's wheel of ivrkit (:func:`student_files`) into ``destination``.
+
+    Parameters
+    ----------
+    destination : str or Path
+    root : str or Path, optional
+        The checkout (this one by default).
+    readme : str, optional
+        The wheel's long description: the kit's README (the repository's README, written for
+        instructors, is never copied).
+
+    Returns
+    -------
+    Path
+        The wheel.
 
     Raises
     ------
@@ -84,13 +165,15 @@ def build_wheel(destination, *, root=None):
     destination = Path(destination)
     destination.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ivrkit-wheel-") as scratch:
-        # A copy of only what the package needs, so nothing else of the checkout can leak in.
+        # A copy of only the student side, so nothing else of the checkout can leak in.
         source = Path(scratch) / "src"
         source.mkdir()
-        for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(root / "pyproject.toml", source / "pyproject.toml")
+        (source / "README.md").write_text(
+            readme or STUDENT_README.format(course="ivrkit", notebooks="01-09"), encoding="utf-8")
+        for name in student_files(root):
+            (source / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(root / name, source / name)
-        shutil.copytree(root / "ivrkit", source / "ivrkit",
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
                                  "-w", str(Path(scratch) / "out"), str(source)],
                                 capture_output=True, text=True)
@@ -103,9 +186,11 @@ def build_wheel(destination, *, root=None):
 
 
 def student_requirements(requirements, wheel):
-    """The repository's requirements with ivrkit installed from ``wheel`` (a relative path).
+    """The repository's requirements with ivrkit installed from ``wheel`` (a relative path),
+    less :data:`INSTRUCTORS_ONLY` (with the comment lines just above each).
 
-    >>> print(student_requirements("numpy==2.4.6\\n-e .\\n", "wheels/ivrkit-0.1.0-py3-none-any.whl"))
+    >>> text = "numpy==2.4.6\\n-e .\\n# grading's similarity report\\ncopydetect==0.5.0\\n"
+    >>> print(student_requirements(text, "wheels/ivrkit-0.1.0-py3-none-any.whl"))
     numpy==2.4.6
     ./wheels/ivrkit-0.1.0-py3-none-any.whl
     <BLANKLINE>
@@ -114,6 +199,11 @@ def student_requirements(requirements, wheel):
     for line in requirements.splitlines():
         if re.fullmatch(r"\s*-e\s+\.\s*", line):
             line = f"./{wheel}"
+        name = re.match(r"\s*([A-Za-z0-9_.-]+)", line)
+        if name and name.group(1).lower() in INSTRUCTORS_ONLY:
+            while lines and lines[-1].lstrip().startswith("#"):
+                lines.pop()
+            continue
         lines.append(line)
     return "\n".join(lines) + "\n"
 
@@ -195,11 +285,11 @@ def write_student_kit(notebooks, kit, *, course="IVR", root=None, student_ids=()
     for path in released:
         shutil.copy2(path, kit / "notebooks" / path.name)
     write_student_notebooks(released, kit / "students", student_ids)
-    wheel = build_wheel(kit / "wheels", root=root)
+    names = ", ".join(path.stem for path in released)
+    readme = STUDENT_README.format(course=course, notebooks=names)
+    wheel = build_wheel(kit / "wheels", root=root, readme=readme)
     requirements = (root / "environment.txt").read_text(encoding="utf-8")
     (kit / "environment.txt").write_text(
         student_requirements(requirements, wheel.relative_to(kit).as_posix()), encoding="utf-8")
-    names = ", ".join(path.stem for path in released)
-    (kit / "README.md").write_text(STUDENT_README.format(course=course, notebooks=names),
-                                   encoding="utf-8")
+    (kit / "README.md").write_text(readme, encoding="utf-8")
     return sorted(path for path in kit.rglob("*") if path.is_file())

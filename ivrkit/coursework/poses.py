@@ -20,7 +20,7 @@ import numpy as np
 from ivrkit import geometry
 from ivrkit.checks import check_array, check_number
 from ivrkit.coursework.scenes import disc_radius
-from ivrkit.vision import PARENTS, arm_points
+from ivrkit.world.arm import sphere_positions
 
 #: A sphere's disc counts as clear if it is at least this far from the other spheres' discs and
 #: from the orange target and box, pixels: a sphere that orange touches or partly hides is not
@@ -28,6 +28,29 @@ from ivrkit.vision import PARENTS, arm_points
 CLEAR_GAP = 2.0
 #: The largest fraction of a clear disc (grown by :data:`CLEAR_GAP`) that orange may cover.
 MAX_ORANGE = 0.0
+#: Each sphere's parent in the chain (the yellow one's is the blue one): a sphere seen in one
+#: camera only is placed from its parent.
+PARENTS = {"yellow": "blue", "blue": "yellow", "green": "blue", "red": "green"}
+
+
+def arm_points(q):
+    """The green and red centres of ``(q2, q3, q4)`` (joint 1 at 0), by the simulator's
+    link states (:func:`ivrkit.world.arm.sphere_positions`).
+
+    Parameters
+    ----------
+    q : (3,) or (n, 3) float, radians
+
+    Returns
+    -------
+    green, red : (3,) or (n, 3) float, m
+
+    >>> [p.round(6).tolist() for p in arm_points([0.0, 0.0, 0.0])]
+    [[0.0, 0.0, 6.0], [0.0, 0.0, 9.0]]
+    """
+    q = np.asarray(q, dtype=float)
+    spheres = sphere_positions(np.concatenate([np.zeros(q.shape[:-1] + (1,)), q], axis=-1))
+    return spheres["green"], spheres["red"]
 
 
 def arm_spheres(q, *, noise=0.0, rng=None):
@@ -204,4 +227,4 @@ def fair_to_locate(discs, colour):
 
     if touched(colour):
         return False
-    return all(camera[colour].clear for camera in discs) or not touched(PARENTS[colour][0])
+    return all(camera[colour].clear for camera in discs) or not touched(PARENTS[colour])

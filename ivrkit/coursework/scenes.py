@@ -4,7 +4,7 @@ Notebook 04's tests judge a student's target detector on fresh renders, and the 
 matter are the hard ones: a link or a joint sphere passing in front of the orange sphere in one
 camera, the orange box touching it in the other, and the light anywhere in its sweep. Random
 joint angles rarely give those, so this module finds them from the geometry (the arm's
-:mod:`ivrkit.kinematics`, the targets' :mod:`ivrkit.trajectories` and the camera models, never
+link states in the simulator, :mod:`ivrkit.world.arm`, the targets' :mod:`ivrkit.trajectories` and the camera models, never
 the renderer):
 
 - :func:`hard_scenes` — fresh renders of such scenes under the varying light, with the truth;
@@ -32,10 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ivrkit import geometry, kinematics, trajectories
+from ivrkit import geometry, trajectories
 from ivrkit.checks import check_array, check_choice, check_int, check_points
 from ivrkit.sim import LIGHTING_MODES, Sim
 from ivrkit.world import World
+from ivrkit.world.arm import sphere_positions
 
 #: The parts of the arm that can cover the target: the two outer links and two spheres.
 PARTS = ("link2", "link3", "green", "red")
@@ -85,7 +86,7 @@ def _reach(q, target, camera, part):
     the target: 0 touching the disc's edge, 1 reaching its centre, 2 across it; -inf where it is
     not wholly in front. ``q`` (n, 4), ``target`` (n, 3) or (3,); returns (n,)."""
     start, end, radius = _SEGMENTS[part]
-    points = kinematics.joint_positions(q, check=False)
+    points = sphere_positions(q)
     a, b = points[start], points[end]
     ua, ub = camera.project(a), camera.project(b)
     centre = camera.project(target)

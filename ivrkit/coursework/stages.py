@@ -5,8 +5,10 @@ the ``locate_spheres`` the student wrote in notebook 02, so that figures 1–3 s
 pipeline. :func:`student_stage` finds the student's earlier notebook beside this one, runs its
 imports and its solution cells (and nothing else: no figures, no tests) in a namespace of their
 own, and returns the function. Where the notebook is absent, or the function is missing or
-unfinished (it still raises ``NotImplementedError``), the kit's reference stands in, and the
-returned :class:`Stage` says so, so that figures can tell which was used (:attr:`Stage.label`).
+unfinished (it still raises ``NotImplementedError``), the ``reference`` the notebook gives stands
+in: a stand-in from the simulator (:mod:`ivrkit.standins`: the truth, pybullet's kinematics),
+never an answer. The returned :class:`Stage` says which was used, so that figures can tell
+(:attr:`Stage.label`: "your locate_spheres", or the stand-in's own label).
 
 Where the earlier notebook is looked for: ``folder`` (by default the working directory, which
 is the notebook's own folder in Jupyter), then the folders beside it (an nbgrader course keeps
@@ -18,11 +20,12 @@ The earlier notebook runs in the world it is given (``world=``, the later notebo
 cells see ``world`` and ``STUDENT_ID`` as this notebook has them, never their own id cell, so
 that every stage of the pipeline works in the same student's world.
 
->>> stage = student_stage("99_nowhere", "locate", reference=len, folder="/")
+>>> from ivrkit import standins
+>>> stage = student_stage("99_nowhere", "jacobian", reference=standins.jacobian, folder="/")
 >>> stage.mine, stage.label
-(False, "the kit's len (99_nowhere not found)")
->>> stage("abc")
-3
+(False, "the simulator's Jacobian (pybullet.calculateJacobian) (99_nowhere not found)")
+>>> stage([0.0, 0.0, 0.0, 0.0]).shape
+(3, 4)
 """
 
 import ast
@@ -68,8 +71,10 @@ class Stage:
         """Short text for a figure's title: ``"your locate_spheres"`` or the reference's."""
         if self.mine:
             return f"your {self.name}"
-        reference = getattr(self.function, "__name__", "reference")
-        return f"the kit's {reference} ({self.why})"
+        label = getattr(self.function, "label", None)
+        if label is None:
+            label = f"the kit's {getattr(self.function, '__name__', 'reference')}"
+        return f"{label} ({self.why})"
 
     def __repr__(self):
         return f"Stage({self.label})"
@@ -126,8 +131,9 @@ def student_stage(notebook, name, *, reference, folder=None, world=None):
     name : str
         The function the student wrote there, e.g. ``"locate_spheres"``.
     reference : callable
-        The kit's implementation of the same stage, used where the student's is absent or
-        unfinished.
+        What stands in where the student's is absent or unfinished: in the notebooks, a
+        stand-in from the simulator (:mod:`ivrkit.standins`), never an answer; its ``label``
+        (if it has one) titles the figures.
     folder : str or Path, optional
         Where the student's notebooks are (see :func:`find_student_notebook`).
     world : ivrkit.World, optional

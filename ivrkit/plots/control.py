@@ -18,7 +18,6 @@ from matplotlib import animation
 
 from ivrkit import geometry
 from ivrkit.clearance import part_clearances
-from ivrkit.control import example_run  # noqa: F401 (the examples below draw it)
 from ivrkit.plots.series import plot_xyz, rqt_plot
 from ivrkit.workspace import workspace_distance
 
@@ -130,6 +129,7 @@ def plot_tracking(run, axes=None, *, estimates=False, box=False):
     -------
     axes : list of three matplotlib Axes
 
+    >>> from ivrkit.control import example_run   # the instructors' side: a run of the kit's loop
     >>> [ax.get_ylabel() for ax in plot_tracking(example_run(), box=True)]
     ['x (m)', 'y (m)', 'z (m)']
     """
@@ -163,6 +163,7 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
     -------
     ax : matplotlib Axes
 
+    >>> from ivrkit.control import example_run
     >>> plot_tracking_error(example_run()).get_ylabel()
     'distance (m)'
     """
@@ -198,6 +199,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
     -------
     ax : matplotlib Axes
 
+    >>> from ivrkit.control import example_run
     >>> plot_clearance({"example": example_run()}).get_ylabel()
     'clearance to the box (m)'
     """
@@ -247,6 +249,7 @@ def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
     matplotlib.animation.FuncAnimation
         Show it with :func:`ivrkit.plots.as_gif` (it plays offline).
 
+    >>> from ivrkit.control import example_run
     >>> anim = animate_run({"example": example_run()}, frames=3)
     >>> "<script" in anim.to_jshtml()
     True

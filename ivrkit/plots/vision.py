@@ -75,12 +75,14 @@ def show_detections(images, found, *, truth=None, axes=None, zoom=None, titles=N
     return axes
 
 
-def show_labels(image, *, axes=None, zoom=None, title=None):
-    """The image next to what :func:`ivrkit.vision.colours.classify` makes of each pixel.
+def show_labels(image, labels, *, axes=None, zoom=None, title=None):
+    """The image next to a label for each pixel (as ``ivrkit.vision.colours.classify`` makes).
 
     Parameters
     ----------
     image : (H, W, 3) uint8 RGB
+    labels : (H, W) int
+        0 background, 1-5 the hue bands of ``geometry``'s colours, 6 dark, 7 other.
     axes : pair of matplotlib Axes, optional
     zoom : (u_min, u_max, v_min, v_max), optional
     title : str, optional
@@ -90,18 +92,14 @@ def show_labels(image, *, axes=None, zoom=None, title=None):
     -------
     axes : pair of matplotlib Axes
 
-    >>> axes = show_labels(np.full((20, 20, 3), 255, np.uint8))
+    >>> axes = show_labels(np.full((20, 20, 3), 255, np.uint8), np.zeros((20, 20), int))
     >>> axes[1].get_title()
     'labels: hue bands, dark, background'
     """
     from matplotlib.colors import ListedColormap
 
-    from ivrkit.vision.colours import classify
-
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(10, 5))
-    frame = classify(image)
-    labels = frame.labels_in(0, 0, image.shape[1], image.shape[0])
     palette = ListedColormap(["white", "gold", "royalblue", "limegreen", "crimson", "darkorange",
                               "dimgray", "violet"])
     axes[0].imshow(image)

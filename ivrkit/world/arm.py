@@ -34,7 +34,7 @@ def _arm():
     """``(pybullet, client, robot)`` of this process, made on first use (a fork makes its own)."""
     pid = os.getpid()
     if pid not in _arms:
-        from ivrkit.render import pybullet  # the import of the one that is installed
+        import pybullet  # here, not at import: `import ivrkit` leaves pybullet until it is used
 
         client = pybullet.connect(pybullet.DIRECT)
         robot = pybullet.loadURDF(urdf_path("robot"), useFixedBase=True,
@@ -125,6 +125,27 @@ def jacobian(q, link=END_EFFECTOR_LINK):
     linear, _ = pybullet.calculateJacobian(robot, link, [0.0, 0.0, 0.0], q, zeros, zeros,
                                            physicsClientId=client)
     return np.array(linear)
+
+
+def sphere_jacobians(q):
+    """Each sphere centre's (3, 4) Jacobian for ``q``, from ``pybullet.calculateJacobian``.
+
+    Parameters
+    ----------
+    q : (4,) float, radians
+
+    Returns
+    -------
+    dict of str -> (3, 4) float, m/rad
+        ``"yellow"`` (zeros: the base never moves), ``"blue"``, ``"green"``, ``"red"``.
+
+    >>> moves = sphere_jacobians([0.0, 0.0, 0.0, 0.0])
+    >>> np.round(moves["green"][:, 1], 3).tolist(), float(np.abs(moves["blue"][:, 1:]).max())
+    ([0.0, -3.5, 0.0], 0.0)
+    """
+    moves = {"yellow": np.zeros((3, 4))}
+    moves.update({colour: jacobian(q, link) for colour, link in SPHERE_LINKS.items()})
+    return moves
 
 
 def inverse_kinematics(position, q, *, rest=None, iterations=20):

@@ -132,10 +132,9 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
 def _clearance_gradient(q, box, softness):
     """``(4,)``: the gradient in q of the smooth minimum gap of links 2 and 3 to ``box``, m/rad."""
     rows = np.vstack([q + _STEP * np.eye(4), q - _STEP * np.eye(4)])
-    spheres = arm.sphere_positions(rows)
-    blue, green, red = spheres["blue"], spheres["green"], spheres["red"]
-    points = np.stack([blue + s * (green - blue) for s in _ALONG]
-                      + [green + s * (red - green) for s in _ALONG[1:-1]], axis=1)
+    at = arm.sphere_positions(rows)
+    points = np.stack([at["blue"] + s * (at["green"] - at["blue"]) for s in _ALONG]
+                      + [at["green"] + s * (at["red"] - at["green"]) for s in _ALONG[1:-1]], axis=1)
     radii = np.repeat(geometry.LINK_RADII[1:], [len(_ALONG), len(_ALONG) - 2])
     gaps = np.linalg.norm(box_offset(points.reshape(-1, 3), box), axis=1).reshape(
         points.shape[:2]) - radii

@@ -1,5 +1,6 @@
 """The student kit holds what students get, and no line of any solution or hidden test."""
 
+import re
 import zipfile
 from pathlib import Path
 
@@ -72,10 +73,9 @@ def test_the_kit_holds_what_students_need(kit):
 
 def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     """The notebooks, README and requirements hold no line of a solution or hidden test; the
-    wheel holds no hidden test line, and no substantial solution line outside the kit's own
-    answers. Those modules (named by the exercises' ``kit_answers``) are the kit's reference
-    stages, shipped by design so that later notebooks run without an earlier one finished:
-    calling them scores 0 and copying them is flagged by the similarity report. Short lines are
+    wheel holds no hidden test line and no substantial solution line (the modules the
+    exercises' ``kit_answers`` name are the instructors' side and not in the wheel at all:
+    earlier stages stand in from the simulator, :mod:`ivrkit.standins`). Short lines are
     idioms (``t = np.asarray(t, dtype=float)``, ``for _ in range(5):``) and may coincide."""
     secrets = secret_lines()
     hidden = secret_lines((coursework.HIDDEN,))
@@ -114,3 +114,179 @@ def test_an_existing_kit_is_never_overwritten(kit, capsys):
     assert main(["release", str(SOLUTIONS), str(kit / "notebooks"), "--student-kit",
                  str(kit)]) == 1
     assert "kit must be a new or empty folder" in capsys.readouterr().err
+
+
+# -- the kit installed as a student installs it ----------------------------------------------------
+
+#: Kit answers the kit cannot leave out, because they are what sets the work itself: notebook
+#: 01's exercises are the world's own joint signals and the cameras' projection, which the
+#: simulator needs to move the arm and the world's drawing to keep targets in view.
+SETS_THE_WORK = {"ivrkit.trajectories.sinusoidal_joints", "ivrkit.trajectories.sinusoids",
+                 "ivrkit.world.JointSignals.__call__", "ivrkit.camera.Camera.project",
+                 "ivrkit.camera.Camera.to_camera"}
+
+
+def every_kit_answer():
+    """``{dotted name: notebook}`` of every name in a solution cell's ``kit_answers``."""
+    from ivrkit.grading.plan import kit_answers
+
+    names = {}
+    for path in sorted(SOLUTIONS.glob("*.ipynb")):
+        for cell in nbformat.read(path, as_version=4).cells:
+            names |= {name: path.stem for name in kit_answers(cell)}
+    return names
+
+
+@pytest.fixture(scope="module")
+def kit_python(kit, tmp_path_factory):
+    """The Python of a fresh virtual environment with the kit installed by its README's command."""
+    import subprocess
+    import sys
+
+    readme = (kit / "README.md").read_text()
+    command = "pip install -r environment.txt"
+    assert command in readme, readme
+    venv = tmp_path_factory.mktemp("student") / ".venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    result = subprocess.run([str(python), "-m", *command.split()], cwd=kit, capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    return python
+
+
+def run_in(python, code):
+    """Run ``code`` with ``python`` in an empty folder (never this checkout's, whose ivrkit
+    would come first on ``sys.path``)."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as empty:
+        result = subprocess.run([str(python), "-c", code], capture_output=True, text=True,
+                                cwd=empty)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return result.stdout
+
+
+def test_no_kit_answer_resolves_in_the_kit(kit_python):
+    import json
+
+    names = every_kit_answer()
+    found = json.loads(run_in(kit_python, (
+        "import json\nfrom ivrkit.coursework.answers import resolve_name\n"
+        f"names = {sorted(names)!r}\n"
+        "print(json.dumps([n for n in names if resolve_name(n) is not None]))\n")))
+    assert set(found) - SETS_THE_WORK == set(), f"kit answers importable in the kit: {found}"
+    exercises = {names[name] for name in found}
+    assert exercises <= {"01_sinusoidal_motion"}, exercises
+
+
+def test_the_kit_imports_no_module_of_the_instructors_side(kit_python):
+    out = run_in(kit_python, (
+        "import importlib.util as u\n"
+        "for name in ('ivrkit.vision', 'ivrkit.kinematics', 'ivrkit.control', 'ivrkit.law',\n"
+        "             'ivrkit.grading', 'ivrkit.bench', 'ivrkit.coursework.references'):\n"
+        "    print(name, u.find_spec(name) is not None)\n"
+        "import ivrkit, ivrkit.sim, ivrkit.standins, ivrkit.coursework, ivrkit.plots\n"
+        "from ivrkit.world import World\n"
+        "print(World.for_student('s1234567', course='ivr-2027').key)\n"))
+    lines = out.split("\n")
+    assert all(line.endswith("False") for line in lines[:7]), out
+    from ivrkit.world import World
+    assert lines[7] == World.for_student("s1234567", course="ivr-2027").key, (
+        "the same id must give the same world in the kit and in the repository")
+
+
+def test_the_wheel_describes_the_kit_and_needs_no_instructors_package(kit):
+    (wheel,) = (kit / "wheels").glob("*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        metadata = next(archive.read(n).decode() for n in archive.namelist()
+                        if n.endswith("METADATA"))
+    assert "## Install (once)" in metadata and "check_my_work" in metadata
+    requirements = (kit / "environment.txt").read_text().lower()
+    assert "copydetect" not in requirements and "nbgrader" not in requirements
+
+
+# -- a perfect student in the kit ------------------------------------------------------------------
+
+#: The notebooks a student can run in the kit alone today. 04, 06, 07 and 09 still name the
+#: reference in their visible cells (04's colour masks and closest point, 06-07's closed loop,
+#: ivrkit.control, 09's discs and closest point): issue 21's part still to do.
+KIT_READY = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
+             "05_forward_kinematics", "08_joint1_moving")
+#: Which stage label each notebook prints when the student's earlier notebook stands beside it.
+OWN_STAGES = {"03_angle_estimation": "your locate_spheres", "05_forward_kinematics":
+              "your locate_spheres", "08_joint1_moving": "your locate_spheres"}
+
+EXECUTE = """
+import sys
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+path = Path(sys.argv[1])
+nb = nbformat.read(path, as_version=4)
+NotebookClient(nb, timeout=1200, kernel_name="python3",
+               resources={"metadata": {"path": str(path.parent)}}).execute()
+nbformat.write(nb, path)
+"""
+
+
+def perfect_student(released, solution):
+    """``released`` with each solution cell's model answer pasted in (by cell id)."""
+    from ivrkit.coursework.cells import cell_role, full_source
+
+    answers = {cell.get("id"): cell.source for cell in solution.cells
+               if cell_role(cell) == "solution"}
+    for cell in released.cells:
+        if cell_role(cell) == "solution" and cell.get("id") in answers:
+            cell.source = full_source(answers[cell["id"]])
+    return released
+
+
+def run_notebooks(python, paths):
+    """Execute each notebook in place with ``python``'s kernel, two at a time; ``{path: error}``."""
+    import os
+    import subprocess
+    from concurrent.futures import ThreadPoolExecutor
+
+    env = dict(os.environ, PATH=f"{Path(python).parent}{os.pathsep}{os.environ['PATH']}")
+    env.pop("IVRKIT_NBGRADER", None)
+
+    def run(path):
+        result = subprocess.run([str(python), "-c", EXECUTE, str(path)], capture_output=True,
+                                text=True, env=env, cwd=path.parent)
+        error = re.sub(r"\x1b\[[0-9;]*m", "", result.stderr)  # the traceback without its colours
+        return path, None if result.returncode == 0 else error[-1500:]
+
+    with ThreadPoolExecutor(2) as pool:
+        return dict(pool.map(run, paths))
+
+
+def outputs(path):
+    nb = nbformat.read(path, as_version=4)
+    return "\n".join(out.get("text", "") + str(out.get("data", {}).get("text/plain", ""))
+                     + str(out.get("data", {}).get("text/html", ""))
+                     for cell in nb.cells if cell.cell_type == "code"
+                     for out in cell.get("outputs", []))
+
+
+def test_a_perfect_student_runs_through_in_the_kit(kit, kit_python, tmp_path):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    paths = []
+    for name in KIT_READY:
+        released = nbformat.read(kit / "notebooks" / f"{name}.ipynb", as_version=4)
+        solution = nbformat.read(SOLUTIONS / f"{name}.ipynb", as_version=4)
+        paths.append(folder / f"{name}.ipynb")
+        nbformat.write(perfect_student(released, solution), paths[-1])
+    failed = {path.name: error for path, error in run_notebooks(kit_python, paths).items()
+              if error}
+    assert failed == {}, f"a perfect student's notebooks fail in the kit: {failed}"
+    for name, label in OWN_STAGES.items():
+        assert label in outputs(folder / f"{name}.ipynb"), f"{name}: figures not from {label}"
+
+
+def test_notebook_06_alone_runs_on_the_simulators_stand_ins(kit, kit_python, tmp_path):
+    pytest.xfail("06's visible cells still run ivrkit.control's loop, which the kit does not hold")
