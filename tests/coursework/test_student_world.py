@@ -73,7 +73,8 @@ def test_notebook_runs_in_the_world_of_its_id_cell(path):
     for names in re.findall(r"from ivrkit\.trajectories import ([^\n#]+)", text):
         imported = {name.split(" as ")[0].strip() for name in names.split(",")}
         assert imported <= TESTS_OWN_MOTIONS, f"signals not from the world: {sorted(imported)}"
-    assert not re.search(r"student_stage\((?![^)]*world=world)", text)
+    # (a stand-in made for the open Sim, `reference=standins.sphere_positions(sim)`, nests a call)
+    assert not re.search(r"student_stage\((?!(?:[^()]|\([^()]*\))*world=world)", text)
     released = nbformat.read(ROOT / "notebooks" / path.name, as_version=4)
     first = next(cell for cell in released.cells if cell.cell_type == "code")
     assert first.source.startswith("STUDENT_ID = None")
