@@ -349,3 +349,48 @@ def test_a_perfect_student_runs_through_in_the_kit(kit, kit_python, tmp_path):
 
 def test_notebook_06_alone_runs_on_the_simulators_stand_ins(kit, kit_python, tmp_path):
     pytest.xfail("06's visible cells still run ivrkit.control's loop, which the kit does not hold")
+
+
+# -- Binder and hub images: what repo2docker reads in the kit --------------------------------------
+# repo2docker installs binder/requirements.txt, in the kit's folder, with the Python
+# binder/runtime.txt names. Those requirements are the kit's environment.txt byte for byte, so
+# the venv above (installed by the README's command) is the one repo2docker builds; the perfect
+# student's 01 ran in it. repo2docker itself (Docker) is not run here: what it adds is its own
+# notebook server.
+
+def test_the_binder_files_are_the_kits(kit):
+    binder = kit / "binder"
+    assert (binder / "requirements.txt").read_text() == (kit / "environment.txt").read_text()
+    runtime = (binder / "runtime.txt").read_text().strip()
+    assert runtime in {"python-3.11", "python-3.12", "python-3.13"}, runtime
+    assert (binder / "postBuild").read_text().startswith("#!"), "postBuild must be a script"
+
+
+RUN_ALLOWING_ERRORS = """
+import json, sys
+import nbformat
+from nbclient import NotebookClient
+nb = nbformat.read(sys.argv[1], as_version=4)
+NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=True,
+               resources={"metadata": {"path": sys.argv[2]}}).execute()
+print(json.dumps([o["ename"] for c in nb.cells if c.cell_type == "code"
+                  for o in c.get("outputs", []) if o["output_type"] == "error"]))
+"""
+
+
+def test_the_released_notebook_01_stops_only_at_its_stubs(kit, kit_python):
+    """In the kit's (and Binder's) environment the student's notebook raises nothing but its
+    ``YOUR CODE HERE`` stubs' NotImplementedError, and the NameError of cells using them."""
+    import json
+    import os
+    import subprocess
+
+    notebooks = kit / "notebooks"
+    env = dict(os.environ, PATH=f"{Path(kit_python).parent}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run([str(kit_python), "-c", RUN_ALLOWING_ERRORS,
+                           str(notebooks / "01_sinusoidal_motion.ipynb"), str(notebooks)],
+                          cwd=notebooks, capture_output=True, text=True, env=env, timeout=1200)
+    assert done.returncode == 0, done.stderr[-3000:]
+    errors = json.loads(done.stdout.strip().splitlines()[-1])
+    assert errors[:1] == ["NotImplementedError"], errors
+    assert set(errors) <= {"NotImplementedError", "NameError"}, errors
