@@ -1,15 +1,19 @@
-"""Tests of ivrkit.grading.similarity: near-identical submissions are reported, with the lines."""
+"""Tests of ivrkit.grading.similarity: near-identical submissions are reported, with the lines.
 
+copydetect is in environment.txt, the instructors' install (the student kit's requirements
+leave it out), so these tests run wherever the repository's install is: none is skipped.
+"""
+
+from importlib.metadata import version
 from pathlib import Path
 
 import nbformat
 import pytest
+from packaging.requirements import Requirement
 
 from ivrkit import coursework
 from ivrkit.__main__ import main
-
-pytest.importorskip("copydetect", reason="copydetect is an instructors' package")
-from ivrkit.grading.similarity import report_text, similarity_report  # noqa: E402
+from ivrkit.grading.similarity import report_text, similarity_report
 
 ROOT = Path(__file__).resolve().parents[2]
 TOY = ROOT / "tests" / "fixtures" / "solutions" / "01_toy.ipynb"
@@ -93,13 +97,27 @@ def test_the_given_code_alone_is_no_copy(tmp_path):
     assert similarity_report([(path, TOY) for path in paths], threshold=0.1) == []
 
 
+def test_the_instructors_install_brings_copydetect():
+    """environment.txt pins copydetect, and this environment has the pinned version."""
+    lines = (ROOT / "environment.txt").read_text().splitlines()
+    pins = {r.name: r for r in map(Requirement, (line for line in lines if line.strip()
+                                                 and not line.lstrip().startswith(("#", "-"))))}
+    assert "copydetect" in pins, f"environment.txt pins no copydetect: {sorted(pins)}"
+    assert pins["copydetect"].specifier.contains(version("copydetect")), (
+        f"expected copydetect{pins['copydetect'].specifier}, got {version('copydetect')}")
+
+
 def test_grade_writes_the_report_beside_the_gradebook(tmp_path):
-    paths = [submission(tmp_path, "s1", NORM_A), submission(tmp_path, "s2", NORM_B)]
+    """The README's grade command names two identical submissions, and a renamed copy."""
+    paths = [submission(tmp_path, "s1", NORM_A), submission(tmp_path, "s2", NORM_B),
+             submission(tmp_path, "s3", NORM_A)]
     out = tmp_path / "grades" / "gradebook.csv"
     assert main(["grade", *map(str, paths), "--solutions", str(TOY.parent), "--out", str(out),
                  "--timeout", "30"]) == 0
     report = (out.parent / "similarity.md").read_text()
-    assert "s1_01_toy.ipynb" in report and "s2_01_toy.ipynb" in report, report
+    for first, second in (("s1", "s3"), ("s1", "s2"), ("s2", "s3")):
+        assert f"{first}_01_toy.ipynb` and `{tmp_path / second}_01_toy.ipynb`" in report, (
+            f"expected the pair {first}, {second} in the report, got:\n{report}")
 
 
 def test_threshold_is_checked():
