@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ivrkit import geometry
-from ivrkit.checks import check_choice, check_image, check_number
+from ivrkit.checks import check_array, check_choice, check_image, check_number
 from ivrkit.vision.colours import _BACKGROUND, COLOURS, _classify
 
 #: Fewer pixels than this of one colour count as not seen, in an 800 px image; in others in
@@ -41,6 +41,13 @@ MIN_PIXELS = 4
 #: many of its edges are free, in an 800 px image; in others in proportion to the outline's
 #: length (:func:`min_silhouette`).
 MIN_SILHOUETTE = 8
+
+#: Points whose mean squared distance from their best straight line is below this (pixels²) lie
+#: along a line: no circle is fitted to them (:func:`is_straight`). Rasterised edges of a
+#: curved outline stray from any line by half a pixel and more; those of a straight cut (the
+#: image border, the box's side) by nothing.
+STRAIGHT = 0.01
+
 
 def min_pixels(scale):
     """The fewest pixels of a colour that count as seen in an image of :func:`image_scale`
@@ -62,6 +69,23 @@ def min_silhouette(scale):
     (8, 5, 5)
     """
     return max(int(round(MIN_SILHOUETTE * scale)), 5)
+
+
+def is_straight(points):
+    """Whether 2-D points are too few (under three) or lie too nearly on one line for a circle
+    fit: their mean squared distance from their best line, the smaller eigenvalue of their
+    covariance, is under :data:`STRAIGHT`.
+
+    >>> is_straight([[0, 0], [1, 1], [2, 2], [3, 3]]), is_straight([[0, 0], [1, 1], [2, 0]])
+    (True, False)
+    """
+    points = np.asarray(points, float)
+    if len(points) < 3:
+        return True
+    offsets = points - points.mean(axis=0)
+    a, c = (offsets ** 2).mean(axis=0)
+    b = (offsets[:, 0] * offsets[:, 1]).mean()
+    return bool((a + c) / 2 - np.hypot((a - c) / 2, b) < STRAIGHT)
 
 
 # The four neighbours of a pixel as (du, dv).
@@ -162,7 +186,8 @@ def fit_circle(points, *, radius=None, start=None, iterations=5):
     Parameters
     ----------
     points : (n, 2) float, pixels
-        At least three points (one with ``radius`` and ``start``).
+        At least three points not all on one line (:func:`is_straight`), unless ``start`` is
+        given (then at least one).
     radius : float, optional, pixels
         Known radius.
     start : (2,) float, optional
@@ -175,14 +200,29 @@ def fit_circle(points, *, radius=None, start=None, iterations=5):
     centre : (2,) float
     radius : float
 
+    Raises
+    ------
+    ValueError
+        If ``points`` is not ``(n, 2)`` and finite, or, without ``start``, lies along a line
+        (no circle fits it).
+
     >>> angles = np.linspace(0, np.pi / 2, 20)     # a quarter circle
     >>> points = np.column_stack([5 + 3 * np.cos(angles), 7 + 3 * np.sin(angles)])
     >>> centre, rho = fit_circle(points)
     >>> centre.round(6), round(rho, 6)
     (array([5., 7.]), 3.0)
+    >>> fit_circle([[0, 0], [1, 0], [2, 0]])
+    Traceback (most recent call last):
+    ...
+    ValueError: points must not lie along one line (no circle fits them), got 3 points
     """
-    points = np.asarray(points, float)
+    points = check_array("points", points, (None, 2))
+    if len(points) == 0:
+        raise ValueError("points must hold at least one point, got none")
     if start is None:
+        if is_straight(points):
+            raise ValueError(f"points must not lie along one line (no circle fits them), got "
+                             f"{len(points)} point{'s' * (len(points) != 1)}")
         # Kåsa: x^2 + y^2 + D x + E y + F = 0 is linear in D, E, F.
         design = np.column_stack([points, np.ones(len(points))])
         rhs = -(points ** 2).sum(axis=1)
@@ -223,6 +263,10 @@ def sphere_centre(blob, *, radius=None, tolerance=0.75):
     3. If every edge ended up on the circle, nothing hides the sphere after all: return the
        centroid. Otherwise return the circle's centre.
 
+    Free edges that lie along one line (:func:`is_straight`: the disc's only outline against
+    the background is a straight cut, the image border or the box's side) fit no circle: the
+    sphere counts as not found in this image.
+
     With ``radius`` the circle's radius is held at it; without, a fit that is unreliable (fewer
     silhouette edges than :func:`min_silhouette`, eight in an 800 px image, or a radius beyond
     twice the blob's enclosing circle) falls back to the centroid.
@@ -239,7 +283,8 @@ def sphere_centre(blob, *, radius=None, tolerance=0.75):
 
     Returns
     -------
-    centre : (2,) float, pixels
+    centre : (2,) float or None, pixels
+        None where the free edges lie along one line (not found).
     occluded : bool
         Whether part of the disc was judged hidden (the centre then comes from the circle fit).
 
@@ -272,7 +317,8 @@ def _sphere_centre(blob, radius, tolerance=0.75):
 
 
 def _sphere_circle(blob, radius, tolerance=0.75):
-    """:func:`sphere_centre`, also returning the disc's radius (fitted, or from the area)."""
+    """:func:`sphere_centre`, also returning the disc's radius (fitted, or from the area);
+    ``(None, nan, True)`` where the free edges fit no circle."""
     whole = blob.centroid, float(np.sqrt(len(blob.pixels) / np.pi)), False
     edges, free = blob.edges, blob.free
     if free.all():
@@ -281,6 +327,8 @@ def _sphere_circle(blob, radius, tolerance=0.75):
         # Too little silhouette to fit: the centroid, flagged as possibly hidden.
         return blob.centroid, whole[1], True
     if radius is None:
+        if is_straight(edges[free]):
+            return None, float("nan"), True
         fit = _KasaFit(edges)
         centre, rho = fit(free)
     else:
@@ -292,7 +340,7 @@ def _sphere_circle(blob, radius, tolerance=0.75):
         new = free | (residual > -tolerance)
         if i > 0 and np.array_equal(new, inliers):
             break
-        inliers = new
+        inliers = new  # a superset of the free edges: never straighter than they are
         if radius is None:
             centre, rho = fit(inliers)
         else:
@@ -308,7 +356,8 @@ class _KasaFit:
     """Algebraic circle fits to subsets of one point set, sharing the set-up.
 
     :math:`x^2 + y^2 + D x + E y + F = 0` is linear in D, E, F; the points are centred on their
-    mean first, which keeps the 3x3 normal equations well conditioned.
+    mean first, which keeps the 3x3 normal equations well conditioned. A subset must not be
+    straight (:func:`is_straight`): its normal equations are singular.
     """
 
     def __init__(self, points):

@@ -109,10 +109,10 @@ def _detect(labelled):
     target, radius = None, float("nan")
     if match.sphere is not None:
         found = blob(labelled, "orange", _sphere_pixels(points, piece, match))
-        if found is None:
-            target, radius = match.sphere, _sphere_radius(match.image_scale) * match.sphere_scale
-        else:
+        if found is not None:
             target, radius, _ = _sphere_circle(found, None)
+        if target is None:  # too few pixels, or a disc whose outline fits no circle
+            target, radius = match.sphere, _sphere_radius(match.image_scale) * match.sphere_scale
     box = None
     if match.box is not None:
         box_points = _box_pixels(points, piece, match)
