@@ -343,7 +343,7 @@ def _sphere_circle(blob, radius, tolerance=0.75):
         inliers = new  # a superset of the free edges: never straighter than they are
         if radius is None:
             centre, rho = fit(inliers)
-        else:
+        elif inliers.any():  # else no edge is on the circle: the centre stays where it is
             centre, rho = fit_circle(edges[inliers], radius=radius, start=centre)
     if inliers.all():
         return whole

@@ -183,6 +183,47 @@ def test_sphere_centre_of_a_partly_covered_disc():
     assert np.linalg.norm(blob.centroid - (40, 40)) > 1.5, "the test should hide enough of blue"
 
 
+# Sphere centres outside a 200 px image whose discs the border cuts; the rest of each outline is
+# against a dark link, so only the border's straight edges are free (two of them made the circle
+# fit's normal equations singular, numpy's LinAlgError, before).
+CUT_BY_THE_BORDER = [(-5, 60), (-6, 61), (-4, 60), (100, 205), (205, 30), (40, -6)]
+
+
+def _cut_by_the_border(centre, colour):
+    image = np.full((200, 200, 3), 20, np.uint8)                 # a dark link fills the view
+    cv2.circle(image, centre, 14, colour, -1)
+    return image
+
+
+@pytest.mark.parametrize("centre", CUT_BY_THE_BORDER)
+def test_a_disc_whose_only_free_outline_is_the_border_is_not_found(centre):
+    image = _cut_by_the_border(centre, (255, 0, 0))               # red
+    red = vision.blob(vision.classify(image), "red")
+    assert red is not None and not red.free.all(), "the test should show a cut red disc"
+    found = vision.find_spheres(image)["red"]
+    assert found is None, f"red centred at {centre}: expected not found, got {found}"
+    assert vision.sphere_centre(red)[0] is None
+    cameras = default_cameras(200)
+    seen = vision.observe((image, image), cameras)
+    assert seen.end_effector is None, f"expected red unlocated, got {seen.end_effector}"
+    assert vision.locate_spheres((image, image), cameras)["red"] is None
+    orange = _cut_by_the_border(centre, ORANGE)
+    for function in (vision.locate_target, vision.locate_box, vision.observe):
+        function((orange, orange), cameras)                        # never raises
+    vision.find_target(orange)
+
+
+def test_fit_circle_says_why_it_fits_no_circle():
+    with pytest.raises(ValueError, match=r"points must not lie along one line \(no circle fits "
+                                         r"them\), got 4 points"):
+        vision.fit_circle([[0.5, 1], [0.5, 2], [0.5, 3], [0.5, 7]])
+    with pytest.raises(ValueError, match="points must have shape"):
+        vision.fit_circle([1.0, 2.0])
+    centre, radius = vision.fit_circle([[0.5, 1], [0.5, 2], [0.5, 3]], radius=2.0,
+                                       start=[2.0, 2.0])
+    assert np.all(np.isfinite(centre)), f"expected a finite centre, got {centre}"
+
+
 # -- joint angles --------------------------------------------------------------------------------
 
 
