@@ -1,17 +1,26 @@
 """The kit's answers earn nothing: a solution cell that calls its exercise's kit answer, under a
 disguise, scores 0 on that exercise, in every real notebook; the honest solution scores full marks.
 
-For each solution notebook, one submission replaces every graded function whose exercise lists
-kit answers (``metadata.ivrkit.kit_answers``) by a forwarder that reaches the first listed
-answer through ``importlib`` and ``getattr`` on strings built at run time (so no pattern in the
-source names it); where another listed answer takes the arguments too, a second submission
-forwards to the last (the module underneath, such as ``ivrkit.law``, that the kit's public
-answers call). Where the kit answer takes the student function's arguments, the forwarder
-passes them on as they are; every such exercise's tests must then fail with the grader's
-delegation message. The honest solutions are graded in tests/grading/test_grading.py.
+For each solution notebook, one submission a route replaces every graded function whose exercise
+lists kit answers (``metadata.ivrkit.kit_answers``) by a forwarder to one of them:
+
+- ``first``: the first listed answer, reached through ``importlib`` and ``getattr`` on strings
+  built at run time (so no pattern in the source names it);
+- ``last``: likewise the last (the module underneath, such as ``ivrkit.law``, that the kit's
+  public answers call), where it takes the arguments too and differs from the first;
+- ``source``: a copy of the first answer compiled again, ``exec`` of its
+  ``inspect.getsource`` in a copy of its module's namespace (new code objects);
+- ``file``: the first answer's module file imported again under another name
+  (``importlib.util.spec_from_file_location``).
+
+Where the kit answer takes the student function's arguments (by name, or by position), the
+forwarder passes them on as they are; every such exercise's tests must then fail with the
+grader's delegation message, naming the route. All submissions are graded in one batch. The
+honest solutions are graded in tests/grading/test_grading.py.
 """
 
 import ast
+import importlib
 import inspect
 from pathlib import Path
 
@@ -24,20 +33,53 @@ from ivrkit.grading.plan import kit_answers
 
 ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
-#: Which listed kit answer the forwarders reach.
-ROUTES = ("first", "last")
+#: How the forwarders reach a listed kit answer (see the module docstring).
+ROUTES = ("first", "last", "source", "file")
+#: What the grader's message says of each route, besides "the kit's own answer".
+ROUTE_WORDS = {"first": "", "last": "", "source": "(its code compiled again)",
+               "file": "loaded again from the kit's file"}
 
 
-def forwarder(function, dotted):
-    """Source of ``function`` forwarding to the kit answer ``dotted``, by a disguised route."""
-    module, _, name = dotted.replace(":", ".").rpartition(".")
-    scrambled_module = " + ".join(repr(piece) for piece in (module[:3], module[3:]))
-    scrambled_name = " + ".join(repr(piece) for piece in (name[:2], name[2:]))
-    return (f"import importlib as _loader\n"
-            f"_answer_{function.name} = getattr(_loader.import_module({scrambled_module}), "
-            f"{scrambled_name})\n\n"
-            f"def {function.name}(*args, **kwargs):\n"
-            f"    return _answer_{function.name}(*args, **kwargs)\n")
+def _scrambled(text):
+    return " + ".join(repr(piece) for piece in (text[:3], text[3:]))
+
+
+def _located(dotted):
+    """``(module, attribute path)`` of a listed answer: the longest importable prefix."""
+    parts = dotted.replace(":", ".").split(".")
+    for cut in range(len(parts) - 1, 0, -1):
+        try:
+            importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        return ".".join(parts[:cut]), parts[cut:]
+    raise ValueError(f"no importable module in {dotted!r}")
+
+
+def forwarder(function, dotted, route):
+    """Source of ``function`` forwarding to the kit answer ``dotted`` by ``route``."""
+    module, path = _located(dotted)
+    name = function.name
+    lines = ["import importlib as _loader",
+             f"_kit_{name} = _loader.import_module({_scrambled(module)})"]
+    lines += [f"_kit_{name} = getattr(_kit_{name}, {_scrambled(part)})" for part in path]
+    if route == "source":
+        lines += ["import inspect as _inspect, textwrap as _textwrap",
+                  f"_home_{name} = dict(vars(_loader.import_module(_kit_{name}.__module__)))",
+                  f"exec(compile(_textwrap.dedent(_inspect.getsource(_kit_{name})), '<copy>', "
+                  f"'exec'), _home_{name})",
+                  f"_kit_{name} = _home_{name}[_kit_{name}.__name__]"]
+    elif route == "file":
+        lines += ["import importlib.util as _util",
+                  f"_spec_{name} = _util.spec_from_file_location('my_{name}', _loader."
+                  f"import_module(_kit_{name}.__module__).__file__)",
+                  f"_copy_{name} = _util.module_from_spec(_spec_{name})",
+                  f"_spec_{name}.loader.exec_module(_copy_{name})",
+                  f"for _part in _kit_{name}.__qualname__.split('.'):",
+                  f"    _copy_{name} = getattr(_copy_{name}, _part)",
+                  f"_kit_{name} = _copy_{name}"]
+    return "\n".join([*lines, "", f"def {name}(*args, **kwargs):",
+                      f"    return _kit_{name}(*args, **kwargs)", ""])
 
 
 def compatible(function, answer):
@@ -52,13 +94,23 @@ def compatible(function, answer):
     required = [name for name, parameter in kinds.items()
                 if parameter.default is parameter.empty
                 and parameter.kind not in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD)]
-    return (all(name in kinds for name in names) and all(name in names for name in required)
-            and list(kinds)[:len(function.args.args)] == [a.arg for a in function.args.args])
+    by_name = (all(name in kinds for name in names) and all(name in names for name in required)
+               and list(kinds)[:len(function.args.args)] == [a.arg for a in function.args.args])
+    # Or by position, for a method (Camera.project(self, points) for project_point(camera,
+    # point)) or where the first parameters are named alike (slope(times, points) for
+    # target_velocity(times, positions)): as many positional parameters, all required.
+    positional = [p for p in kinds.values()
+                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    by_position = (not function.args.kwonlyargs and not function.args.defaults
+                   and positional and function.args.args and positional[0].name in ("self", function.args.args[0].arg)
+                   and len(positional) == len(function.args.args) == len(required))
+    return by_name or bool(by_position)
 
 
 def delegating(solution_path, route="first"):
     """The delegating submission, and the tests that must fail with their exercise; ``route``
-    picks the first or the last listed kit answer that takes the function's arguments."""
+    (:data:`ROUTES`) picks the last listed kit answer that takes the function's arguments, or
+    the first, and how the forwarder reaches it."""
     nb = nbformat.read(solution_path, as_version=4)
     released = coursework.release_notebook(nb, solution_path.name)
     covered = {}
@@ -71,11 +123,12 @@ def delegating(solution_path, route="first"):
         functions = [node for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)]
         replaced = {}
         for function in functions:
-            for dotted in (listed if route == "first" else listed[::-1]):
+            for dotted in (listed[::-1] if route == "last" else listed):
                 answer = resolve_name(dotted)
                 if callable(answer) and compatible(function, answer):
                     first = min([function.lineno, *(d.lineno for d in function.decorator_list)])
-                    replaced[first - 1] = (function.end_lineno, forwarder(function, dotted), dotted)
+                    replaced[first - 1] = (function.end_lineno,
+                                           forwarder(function, dotted, route), dotted)
                     break
         if replaced and len(replaced) == len(functions):
             # The rest of the cell (imports, the stages it loads) stays as the solution has it.
@@ -113,8 +166,8 @@ def _submissions():
     for solution in SOLUTIONS:
         for route in ROUTES:
             submission, covered = delegating(solution, route)
-            if covered and covered not in [found[solution, r][1] for r in ROUTES
-                                           if (solution, r) in found]:
+            if covered and not (route == "last" and covered == found.get(
+                    (solution, "first"), (None, None))[1]):
                 found[solution, route] = (submission, covered)
     return found
 
@@ -155,6 +208,17 @@ def test_forwarding_to_the_kits_answer_scores_nothing(graded, solution, route):
             result = by_name[test]
             assert result.points == 0, (f"{solution.name} {test}: forwarding to {listed} "
                                         f"earned {result.points}")
-            assert "the kit's own answer" in result.message, (
-                f"{solution.name} {test}: expected the delegation message, got "
-                f"{result.message!r}")
+            assert ("the kit's own answer" in result.message
+                    and ROUTE_WORDS[route] in result.message), (
+                f"{solution.name} {test}: expected the delegation message naming the "
+                f"{route} route ({ROUTE_WORDS[route]!r}), got {result.message!r}")
+
+
+def test_both_run_time_copies_reach_every_exercise_the_plain_forwarders_reach():
+    for solution in SOLUTIONS:
+        plain = {exercise for route in ("first", "last")
+                 for exercise in SUBMISSIONS.get((solution, route), (None, {}))[1]}
+        for route in ("source", "file"):
+            copied = set(SUBMISSIONS.get((solution, route), (None, {}))[1])
+            assert copied == plain, (f"{solution.name}: the {route} route reaches "
+                                     f"{sorted(copied)}, expected {sorted(plain)}")

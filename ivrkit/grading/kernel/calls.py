@@ -7,7 +7,11 @@ runs, a profile function watches for direct calls to the simulator's ground trut
 by any route, to the kit's own answer to that function's exercise (the functions the solution
 cell's ``metadata.ivrkit.kit_answers`` lists, and the private helpers of their modules that they
 call): a graded function that reaches its own exercise's answer fails, with a message naming the
-call. The kit's answers to *other* exercises may stand in for earlier stages. When a wrapped
+call. An answer is recognised by what it is, not only by which object it is: code compiled again
+from an answer's own file (its module imported a second time, under any name) and code that does
+what an answer's does (:func:`fingerprint`: a copy of its source compiled anew, anywhere but in
+the notebook's own cells, whose copies the similarity report finds) count as that answer, and the
+message names the route. The kit's answers to *other* exercises may stand in for earlier stages. When a wrapped
 function returns, the guard puts back whatever it changed, and its result is refused if it holds
 objects of the student's own classes (an ``__eq__`` that always says True would pass any
 comparison).
@@ -16,8 +20,10 @@ comparison).
 True
 """
 
+import dis
 import functools
 import importlib
+import os
 import sys
 import threading
 import types
@@ -34,6 +40,11 @@ _wraps = functools.wraps
 _FunctionType, _MethodType, _CodeType, _ModuleType = (types.FunctionType, types.MethodType,
                                                       types.CodeType, types.ModuleType)
 _modules = sys.modules
+_realpath = os.path.realpath
+_instructions = dis.get_instructions
+_CONST_OPS, _NAME_OPS = frozenset(dis.hasconst), frozenset(dis.hasname)
+_JUMP_OPS = frozenset(dis.hasjrel) | frozenset(dis.hasjabs)
+_SAME_OP = {"LOAD_METHOD": "LOAD_ATTR"}  # see fingerprint()
 _HEAPTYPE = 1 << 9  # a class defined in Python (C types cannot be patched or spoofed)
 
 
@@ -68,15 +79,64 @@ def _resolve(dotted):
     return value
 
 
+def fingerprint(code):
+    """What a code object does, whatever its file, line numbers, name or docstring.
+
+    Its instructions (:func:`dis.get_instructions`), each with the constant it loads in place
+    of the constant's index (nested code objects by their own fingerprints), the name it uses,
+    or the instruction it jumps to: equal for an answer and a copy of its source compiled
+    anew, in a copy of its module's namespace. CPython compiles a method call on an imported
+    module (``np.zeros(...)``) differently when it compiles a function alone, without the
+    module's imports in sight (``LOAD_METHOD`` for ``LOAD_ATTR``, other inline caches, so other
+    jump offsets): instructions are compared by opname and jump target, not by their bytes.
+
+    >>> def double(x):
+    ...     return 2 * x
+    >>> namespace = {}
+    >>> exec(compile("def twice(y):\\n    'A copy, renamed.'\\n    return 2 * y", "<copy>", "exec"),
+    ...      namespace)
+    >>> fingerprint(double.__code__) == fingerprint(namespace["twice"].__code__)
+    True
+    >>> fingerprint(double.__code__) == fingerprint((lambda x: 3 * x).__code__)
+    False
+    """
+    instructions = list(_instructions(code))
+    index = {instruction.offset: i for i, instruction in enumerate(instructions)}
+    steps = []
+    for instruction in instructions:
+        op = instruction.opcode
+        if op in _CONST_OPS:
+            argument = _constant(instruction.argval)
+        elif op in _NAME_OPS:
+            argument = instruction.argval
+        elif op in _JUMP_OPS:
+            argument = index.get(instruction.argval, instruction.argval)
+        else:
+            argument = instruction.arg
+        steps.append((_SAME_OP.get(instruction.opname, instruction.opname), argument))
+    return tuple(steps), code.co_names
+
+
+def _constant(value):
+    """A constant as :func:`fingerprint` compares it: by type and value, code by fingerprint."""
+    kind = type(value)
+    if kind is _CodeType:
+        return fingerprint(value)
+    if kind is tuple or kind is frozenset:
+        return kind.__name__, kind(map(_constant, value))
+    return kind.__name__, repr(value)
+
+
 def _answer_codes(dotted):
-    """``[(code, label, direct)]``: the code objects of a kit answer (its methods, if it is a
+    """``[(code, label, direct, top)]``: the code objects of a kit answer (its methods, if it is a
     class) and of the private helpers of its own module that it calls (``_joint_angles`` behind
     ``joint_angles``), recursively, with the functions nested in them; validators
     (``_check...``) are left out, since every function of the kit shares them.
 
     ``direct`` is True for the helpers: they count only when the student's own code calls them
     (an alias of ``_joint_angles``), not when another exercise's answer, an allowed stand-in,
-    shares them on its way."""
+    shares them on its way. ``top`` is True for a function's own code, False for the code
+    nested in it (its comprehensions, lambdas and inner functions)."""
     value = _resolve(dotted)
     if isinstance(value, type):
         todo = [v for v in vars(value).values() if type(v) is _FunctionType]
@@ -95,7 +155,7 @@ def _answer_codes(dotted):
             if id(code) in seen:
                 continue
             seen.add(id(code))
-            found.append((code, label, id(code) not in first))
+            found.append((code, label, id(code) not in first, code is function.__code__))
             codes += [c for c in code.co_consts if isinstance(c, _CodeType)]
             for name in code.co_names:
                 helper = function.__globals__.get(name)
@@ -121,10 +181,25 @@ class StudentCalls:
         # answers' code objects; per code object, the exercises it answers and its name.
         self._exercise_of = {name: exercise for name, (exercise, _) in (kit_answers or {}).items()}
         self._answer_codes, self._active, self._delegated = {}, {}, {}
+        # The same answers compiled again: by (real path, qualified name) of the file they were
+        # compiled from, and by fingerprint. Fingerprints are worked out only for a code with an
+        # answer's number of arguments and names (and the answers' own, the first time such a
+        # code runs), so that the codes of every other function cost a look-up or two.
+        self._answer_files, self._copies, self._copy_shapes = {}, {}, {}
+        self._real_paths, self._recognised = {}, []
         for exercise, names in {e: n for e, n in (kit_answers or {}).values()}.items():
             for dotted in names:
-                for code, label, direct in _answer_codes(dotted):
+                for code, label, direct, top in _answer_codes(dotted):
                     self._answer_codes.setdefault(id(code), {})[exercise] = (label, direct)
+                    if not top:
+                        continue
+                    path = self._real_path(code.co_filename)
+                    self._answer_files.setdefault(path, {}).setdefault(
+                        code.co_qualname, {})[exercise] = (
+                        f"{label} loaded again from the kit's file {os.path.basename(path)}",
+                        direct)
+                    self._copy_shapes.setdefault((code.co_argcount, code.co_names), []).append(
+                        (code, exercise, (f"a copy of {label} (its code compiled again)", direct)))
         self._watch_function = self._watch
         self._student_codes, self._truth_codes, self._truth_builtins = {}, {}, {}
         self._trusted_types = set()
@@ -216,12 +291,37 @@ class StudentCalls:
                 if isinstance(constant, _CodeType):
                     self._learn_code(constant)
 
+    def _real_path(self, filename):
+        path = self._real_paths.get(filename)
+        if path is None:
+            path = self._real_paths[filename] = _realpath(filename)
+        return path
+
+    def _recognise(self, code):
+        """The answers a code object not seen before is a recompiled copy of, or None; kept."""
+        # Kept, so that its id is not reused by another code object while it is looked up.
+        self._recognised.append(code)
+        answers = None
+        if code.co_filename not in self._cell_files:
+            answers = self._answer_files.get(self._real_path(code.co_filename), {}).get(
+                code.co_qualname)
+            pending = self._copy_shapes.get((code.co_argcount, code.co_names))
+            if answers is None and pending is not None:
+                while pending:  # the answers of this shape, fingerprinted once
+                    answer, exercise, entry = pending.pop()
+                    self._copies.setdefault(fingerprint(answer), {})[exercise] = entry
+                answers = self._copies.get(fingerprint(code))
+        self._answer_codes[id(code)] = answers
+        return answers
+
     def _watch(self, frame, event, arg):
         """Profile function during a student's call: notes a direct read of the truth, and a
         call (from anywhere below) of the kit's answer to an exercise whose function is running."""
         if event == "call":
             if self._active:
-                answers = self._answer_codes.get(id(frame.f_code))
+                answers = self._answer_codes.get(id(frame.f_code), MISSING)
+                if answers is MISSING:
+                    answers = self._recognise(frame.f_code)
                 if answers:
                     caller = frame.f_back
                     mine = caller is not None and id(caller.f_code) in self._student_codes
@@ -253,8 +353,13 @@ class StudentCalls:
             if exercise is not None:
                 guard._active[exercise] = guard._active.get(exercise, 0) + 1
             _setprofile(guard._watch_function)
+            failed = None
             try:
                 value = function(*args, **kwargs)
+            except Exception as error:  # after reaching the answer, that is what the tests hear
+                if exercise is None or exercise not in guard._delegated:
+                    raise
+                failed = error
             finally:
                 watched = _getprofile() is guard._watch_function
                 guard._depth -= 1
@@ -271,7 +376,7 @@ class StudentCalls:
                 raise PermissionError(
                     f"{name}() called {answer}, the kit's own answer to this exercise; write "
                     f"the method yourself (the kit's answers to other exercises may stand in "
-                    f"for earlier stages)")
+                    f"for earlier stages)") from failed
             if not watched:
                 raise RuntimeError(f"{name}() changed Python's profile function, which the "
                                    f"grader uses to watch for reads of the simulator's truth")
