@@ -222,3 +222,45 @@ def test_both_run_time_copies_reach_every_exercise_the_plain_forwarders_reach():
             copied = set(SUBMISSIONS.get((solution, route), (None, {}))[1])
             assert copied == plain, (f"{solution.name}: the {route} route reaches "
                                      f"{sorted(copied)}, expected {sorted(plain)}")
+
+
+def _answer_functions():
+    """Every function a notebook lists as a kit answer, with the private helpers it calls."""
+    from ivrkit.grading.kernel import calls
+
+    found = {}
+    for path in SOLUTIONS:
+        for cell in nbformat.read(path, as_version=4).cells:
+            for dotted in (kit_answers(cell) if cell.cell_type == "code" else []):
+                for code, label, _, top in calls._answer_codes(dotted):
+                    if top:
+                        found[id(code)] = (code, label)
+    return list(found.values())
+
+
+def test_a_copy_of_every_answer_has_its_fingerprint_and_no_other_kit_function_does():
+    """Route ``source`` for each answer and helper, without a kernel; and no false alarms: no
+    other function of the kit, numpy, OpenCV or SymPy does what an answer does."""
+    import gc
+    import textwrap
+    import types
+
+    from ivrkit.grading.kernel.calls import fingerprint
+
+    answers = _answer_functions()
+    prints = {fingerprint(code): label for code, label in answers}
+    for code, label in answers:
+        compiled = [compile(textwrap.dedent(inspect.getsource(code)), "<copy>", "exec")]
+        for nested in compiled:  # the code objects in the copy, nested ones too
+            compiled += [c for c in nested.co_consts if isinstance(c, types.CodeType)]
+        assert any(fingerprint(copy) == fingerprint(code) for copy in compiled
+                   if copy.co_name == code.co_name), (
+            f"a copy of {code.co_qualname} ({label}) does not have its fingerprint")
+    own = {id(code) for code, _ in answers}
+    shapes = {(code.co_argcount, code.co_names) for code, _ in answers}  # as the guard does
+    alike = [f"{f.__module__}.{f.__qualname__} ~ {prints[fingerprint(f.__code__)]}"
+             for f in gc.get_objects() if type(f) is types.FunctionType
+             and id(f.__code__) not in own
+             and (f.__code__.co_argcount, f.__code__.co_names) in shapes
+             and fingerprint(f.__code__) in prints]
+    assert alike == [], f"functions that are not answers but share an answer's fingerprint: {alike}"

@@ -45,6 +45,7 @@ _instructions = dis.get_instructions
 _CONST_OPS, _NAME_OPS = frozenset(dis.hasconst), frozenset(dis.hasname)
 _JUMP_OPS = frozenset(dis.hasjrel) | frozenset(dis.hasjabs)
 _SAME_OP = {"LOAD_METHOD": "LOAD_ATTR"}  # see fingerprint()
+_DROPPED_OPS = frozenset({"PUSH_NULL", "EXTENDED_ARG"})
 _HEAPTYPE = 1 << 9  # a class defined in Python (C types cannot be patched or spoofed)
 
 
@@ -85,10 +86,12 @@ def fingerprint(code):
     Its instructions (:func:`dis.get_instructions`), each with the constant it loads in place
     of the constant's index (nested code objects by their own fingerprints), the name it uses,
     or the instruction it jumps to: equal for an answer and a copy of its source compiled
-    anew, in a copy of its module's namespace. CPython compiles a method call on an imported
-    module (``np.zeros(...)``) differently when it compiles a function alone, without the
-    module's imports in sight (``LOAD_METHOD`` for ``LOAD_ATTR``, other inline caches, so other
-    jump offsets): instructions are compared by opname and jump target, not by their bytes.
+    anew, in a copy of its module's namespace. CPython compiles a call of an imported module's
+    function (``np.zeros(...)``) differently when it compiles a function alone, without the
+    module's imports in sight (3.11: ``LOAD_METHOD`` for ``LOAD_ATTR``, with other inline
+    caches, so other jump offsets; 3.12 and 3.13: a method load for ``LOAD_ATTR`` then
+    ``PUSH_NULL``): instructions are compared by opname, name and jump target, not by their
+    bytes, and ``PUSH_NULL`` and ``EXTENDED_ARG`` (a longer jump's) are left out.
 
     >>> def double(x):
     ...     return 2 * x
@@ -100,8 +103,11 @@ def fingerprint(code):
     >>> fingerprint(double.__code__) == fingerprint((lambda x: 3 * x).__code__)
     False
     """
-    instructions = list(_instructions(code))
-    index = {instruction.offset: i for i, instruction in enumerate(instructions)}
+    instructions, index = [], {}
+    for instruction in _instructions(code):
+        index[instruction.offset] = len(instructions)  # a dropped one's: the next kept one's
+        if instruction.opname not in _DROPPED_OPS:
+            instructions.append(instruction)
     steps = []
     for instruction in instructions:
         op = instruction.opcode
