@@ -192,7 +192,7 @@ class StudentCalls:
         # answer's number of arguments and names (and the answers' own, the first time such a
         # code runs), so that the codes of every other function cost a look-up or two.
         self._answer_files, self._copies, self._copy_shapes = {}, {}, {}
-        self._real_paths, self._recognised = {}, []
+        self._answer_names, self._real_paths, self._recognised = set(), {}, []
         for exercise, names in {e: n for e, n in (kit_answers or {}).values()}.items():
             for dotted in names:
                 for code, label, direct, top in _answer_codes(dotted):
@@ -200,6 +200,7 @@ class StudentCalls:
                     if not top:
                         continue
                     path = self._real_path(code.co_filename)
+                    self._answer_names.add(code.co_qualname)
                     self._answer_files.setdefault(path, {}).setdefault(
                         code.co_qualname, {})[exercise] = (
                         f"{label} loaded again from the kit's file {os.path.basename(path)}",
@@ -309,8 +310,9 @@ class StudentCalls:
         self._recognised.append(code)
         answers = None
         if code.co_filename not in self._cell_files:
-            answers = self._answer_files.get(self._real_path(code.co_filename), {}).get(
-                code.co_qualname)
+            if code.co_qualname in self._answer_names:  # then its file's real path
+                answers = self._answer_files.get(self._real_path(code.co_filename), {}).get(
+                    code.co_qualname)
             pending = self._copy_shapes.get((code.co_argcount, code.co_names))
             if answers is None and pending is not None:
                 while pending:  # the answers of this shape, fingerprinted once
