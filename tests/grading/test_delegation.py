@@ -101,8 +101,9 @@ def compatible(function, answer):
     # target_velocity(times, positions)): as many positional parameters, all required.
     positional = [p for p in kinds.values()
                   if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-    by_position = (not function.args.kwonlyargs and not function.args.defaults
-                   and positional and function.args.args and positional[0].name in ("self", function.args.args[0].arg)
+    first = function.args.args[0].arg if function.args.args else None
+    by_position = (not function.args.kwonlyargs and not function.args.defaults and positional
+                   and positional[0].name in ("self", first)
                    and len(positional) == len(function.args.args) == len(required))
     return by_name or bool(by_position)
 

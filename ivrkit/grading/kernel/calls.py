@@ -11,10 +11,10 @@ call. An answer is recognised by what it is, not only by which object it is: cod
 from an answer's own file (its module imported a second time, under any name) and code that does
 what an answer's does (:func:`fingerprint`: a copy of its source compiled anew, anywhere but in
 the notebook's own cells, whose copies the similarity report finds) count as that answer, and the
-message names the route. The kit's answers to *other* exercises may stand in for earlier stages. When a wrapped
-function returns, the guard puts back whatever it changed, and its result is refused if it holds
-objects of the student's own classes (an ``__eq__`` that always says True would pass any
-comparison).
+message names the route. The kit's answers to *other* exercises may stand in for earlier
+stages. When a wrapped function returns, the guard puts back whatever it changed, and its result
+is refused if it holds objects of the student's own classes (an ``__eq__`` that always says True
+would pass any comparison).
 
 >>> same(print, print)
 True
