@@ -12,7 +12,7 @@ image sizes from 200 to 800 px, under both lightings, with both robots. In each 
 
 Simulated time is what costs, so the runs are short and many; two longer loops follow (about a
 minute in all on a 2-core machine). The same worlds at length (40 s loops at 400, 600 and
-800 px) are run by hand: see docs/pending/i24.md.
+800 px) are run by hand: see docs/benchmarks.md, "Vision never raises".
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Run from the repository: python docs/pending/i24_guard_bench.py OLD_calls.py ivrkit/grading/kernel/calls.py
+"""Run from the repository: python docs/guard_bench.py OLD_calls.py ivrkit/grading/kernel/calls.py
 (OLD_calls.py: git show 413bdfa:ivrkit/grading/kernel/calls.py).
 
 Per-call overhead of the grader's watch, before and after (same process, interleaved).
