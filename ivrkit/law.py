@@ -1,14 +1,12 @@
-"""The control law's arithmetic: one implementation for the closed loop and the world's predictor.
+"""The control law's arithmetic, kept apart from the loop that runs it.
 
 .. math::
 
     \\dot q = J^*(q)\\,(K_d\\,\\dot x_d + K_p\\,\\Delta x) + (I - J^* J)\\,\\dot q_0
 
-Three pieces of this law are needed twice: by the closed loop (:mod:`ivrkit.control`, which
-drives the simulated arm from vision's estimates) and by
-:func:`ivrkit.world.predict.kinematic_follow` (the same law on a perfect arm, which
-:meth:`ivrkit.World.for_student` uses to choose a world). The world sits below the controller in
-the kit's layers, so the pieces live here, below both, and neither writes them again:
+The closed loop (:mod:`ivrkit.control`, which drives the simulated arm from vision's estimates)
+uses these pieces; they are the instructors' side (the student kit draws its worlds with the
+simulator's own kinematics, :mod:`ivrkit.world.arm`), unchecked, for the loop's ticks:
 
 - :func:`task_joint_velocity` — the damped pseudo-inverse step (:func:`damped_inverse`), with
   joints at a limit locked;

@@ -12,7 +12,7 @@ reported, with their score and the matching lines, in ``similarity.md`` beside t
 These are flags for an instructor's eye, never automatic zeros: short exercises can be solved
 alike honestly.
 
-copydetect is an instructors' dependency (``pip install -r requirements-instructors.txt``);
+copydetect is an instructors' dependency, pinned in the repository's ``environment.txt``;
 without it, :func:`similarity_report` raises ``ImportError`` with the fix, and ``ivrkit grade``
 says it wrote no report.
 """
@@ -67,8 +67,8 @@ def _copydetect():
         return importlib.import_module("copydetect")
     except ImportError as error:
         raise ImportError("the similarity report needs copydetect, an instructors' package: "
-                          "pip install -r requirements-instructors.txt (or pip install "
-                          "copydetect==0.5.0)") from error
+                          "pip install -r environment.txt in the repository (or pip "
+                          "install copydetect==0.5.0)") from error
 
 
 def submitted_code(submission, solution):
