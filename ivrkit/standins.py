@@ -89,12 +89,12 @@ def box_position(sim):
 
 
 def joint_angles(sim):
-    """For ``joint_angles(spheres)``: joints 2-4 of ``sim`` now, from its joint states.
+    """For ``joint_angles(spheres, previous=None)``: joints 2-4 of ``sim`` now, from its joint states.
 
     Returns
     -------
     StandIn
-        ``spheres -> (3,) float, radians`` (the spheres are not looked at).
+        ``(spheres, previous=None) -> (3,) float, radians`` (neither is looked at).
 
     >>> import ivrkit
     >>> with ivrkit.Sim(image_size=32) as sim:
@@ -102,7 +102,8 @@ def joint_angles(sim):
     ...     print(np.round(joint_angles(sim)({}), 2).tolist())
     [0.5, -0.25, 0.0]
     """
-    return StandIn(lambda spheres: sim.truth().joints[1:], "the simulator's joint angles")
+    return StandIn(lambda spheres, previous=None: sim.truth().joints[1:],
+                   "the simulator's joint angles")
 
 
 def ray_target(sim):

@@ -268,14 +268,15 @@ def test_the_wheel_describes_the_kit_and_needs_no_instructors_package(kit):
 
 # -- a perfect student in the kit ------------------------------------------------------------------
 
-#: The notebooks a student can run in the kit alone today. 04, 06, 07 and 09 still name the
-#: reference in their visible cells (04's colour masks and closest point, 06-07's closed loop,
-#: ivrkit.control, 09's discs and closest point): issue 21's part still to do.
+#: The notebooks a student can run in the kit alone today. 06 and 07 still name the reference
+#: in their visible cells (their closed loop, ivrkit.control): issue 21's part still to do.
 KIT_READY = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
-             "05_forward_kinematics", "08_joint1_moving")
+             "04_target_detection", "05_forward_kinematics", "08_joint1_moving", "09_black_joints")
 #: Which stage label each notebook prints when the student's earlier notebook stands beside it.
-OWN_STAGES = {"03_angle_estimation": "your locate_spheres", "05_forward_kinematics":
-              "your locate_spheres", "08_joint1_moving": "your locate_spheres"}
+OWN_STAGES = {"03_angle_estimation": "your locate_spheres",
+              "04_target_detection": "your closest_point",
+              "05_forward_kinematics": "your locate_spheres",
+              "08_joint1_moving": "your locate_spheres", "09_black_joints": "your joint_angles"}
 
 EXECUTE = """
 import sys
