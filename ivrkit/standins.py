@@ -203,3 +203,24 @@ def segmentation_labels(masks):
     for name, label in PART_LABELS.items():
         labels[masks[name]] = label
     return labels
+
+
+def observation(sim):
+    """For an ``observe(images, cameras)`` stage: the end effector, target and box in ``sim`` now.
+
+    Returns
+    -------
+    StandIn
+        ``(images, cameras) -> dict`` with ``end_effector``, ``target`` and ``box``, each
+        ``(3,)`` m, from ``sim.truth()`` (the images and cameras are not looked at).
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=32) as sim:
+    ...     seen = observation(sim)(None, None)
+    >>> sorted(seen), seen["end_effector"].tolist()
+    (['box', 'end_effector', 'target'], [0.0, 0.0, 9.0])
+    """
+    def observe(images, cameras):
+        truth = sim.truth()
+        return {"end_effector": truth.end_effector, "target": truth.target, "box": truth.box}
+    return StandIn(observe, "the simulator's end effector, target and box")

@@ -30,11 +30,9 @@ Positions in metres (world frame), times in simulated seconds.
 array([1., 0., 0.])
 """
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from ivrkit import kinematics
+from ivrkit import loop
 from ivrkit.checks import check_array
 from ivrkit.law import fitted_velocity
 
@@ -69,78 +67,10 @@ def slope(times, points):
     return fitted_velocity(times, points)
 
 
-@dataclass
-class _Track:
-    """Accepted estimates of one moving object (the loop's own bookkeeping)."""
-
-    window: int
-    gate: float
-    patience: int
-    times: list = field(default_factory=list)
-    points: list = field(default_factory=list)
-    misses: int = 0
+class _Track(loop.Track):
+    """The loop's track (:class:`ivrkit.loop.Track`), predicting along :func:`slope`'s line."""
 
     def velocity(self):
         if len(self.times) < 2:
             return np.zeros(3)
         return fitted_velocity(np.array(self.times), np.array(self.points))
-
-    def predict(self, t):
-        if not self.times:
-            return None
-        times, points = np.array(self.times), np.array(self.points)
-        return points.mean(axis=0) + self.velocity() * (t - times.mean())
-
-    def update(self, t, estimate, rival=None):
-        """Take a new estimate (or None); return the position to use now (or None).
-
-        ``rival`` is where the *other* orange object is predicted: an estimate nearer to it
-        than to this track's own prediction is that object, taken for this one, and never
-        accepted.
-        """
-        predicted = self.predict(t)
-        mistaken = (estimate is not None and predicted is not None and rival is not None
-                    and np.linalg.norm(estimate - rival) < np.linalg.norm(estimate - predicted))
-        accept = estimate is not None and not mistaken and (
-            predicted is None or np.linalg.norm(estimate - predicted) <= self.gate
-            or self.misses >= self.patience)
-        if not accept:
-            self.misses += 1
-            return predicted
-        self.misses = 0
-        self.times.append(t)
-        self.points.append(np.asarray(estimate, dtype=float))
-        del self.times[:-self.window], self.points[:-self.window]
-        return self.points[-1]
-
-
-def _new_tracks(config):
-    return {name: _Track(config.velocity_window, config.gate, config.patience)
-            for name in ("target", "box")}
-
-
-def _filter(t, observed, tracks, q, config, previous_end_effector):
-    """Gate one tick's estimates: ``(end_effector, target, box, seen)``.
-
-    ``observed`` is what the observe stage saw, ``(end_effector, target, box)``, each ``(3,)``
-    or None; ``q`` is the commanded joint vector ``(4,)``; ``seen`` says whether the end
-    effector's estimate is vision's.
-    """
-    red, seen_target, seen_box = observed
-    target_rival, box_rival = tracks["box"].predict(t), tracks["target"].predict(t)
-    target = tracks["target"].update(t, _array(seen_target), rival=target_rival)
-    box = tracks["box"].update(t, _array(seen_box), rival=box_rival)
-    model = kinematics.forward_kinematics(q, check=False)
-    seen = red is not None and (config.fallback == "hold"
-                                or np.linalg.norm(np.asarray(red) - model) <= config.gate)
-    if seen:
-        end_effector = np.asarray(red, dtype=float)
-    elif config.fallback == "fk":
-        end_effector = model
-    else:
-        end_effector = previous_end_effector
-    return end_effector, target, box, seen
-
-
-def _array(value):
-    return None if value is None else np.asarray(value, dtype=float)
