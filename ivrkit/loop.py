@@ -494,7 +494,10 @@ def _filter(t, observed, tracks, model, config, previous_end_effector):
 
 
 def _array(value):
-    return None if value is None else np.asarray(value, dtype=float)
+    """``value`` as a float array, or None."""
+    if value is None:
+        return None
+    return np.array(value, dtype=float)
 
 
 def configure(config, settings, caller):
@@ -684,13 +687,75 @@ def check_stages(observe, controller):
 follow_target.__signature__ = follow_target_signature()
 
 
+def observe_with(locate_spheres, locate_target, locate_box):
+    """Return an ``observe`` stage made of three vision functions (yours, or stand-ins).
+
+    Parameters
+    ----------
+    locate_spheres : callable ``(images, cameras) -> {colour: (3,) or None}``
+        Its ``"red"`` is the end effector.
+    locate_target, locate_box : callable ``(images, cameras) -> (3,) or None``
+
+    Returns
+    -------
+    Observer
+        Calling it runs the three on the tick's images and returns a dict with
+        ``end_effector``, ``target`` and ``box``; its ``label`` says whose each one is.
+
+    Raises
+    ------
+    TypeError
+        If one of them is not callable.
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=32) as sim:
+    ...     stage = observe_with(standins.sphere_positions(sim), standins.target_position(sim),
+    ...                          standins.box_position(sim))
+    ...     seen = stage(sim.render(), sim.cameras)
+    >>> stage.label
+    "the simulator's sphere positions, the simulator's target position, the simulator's box position"
+    >>> seen["end_effector"].tolist()
+    [0.0, 0.0, 9.0]
+    """
+    return Observer(locate_spheres, locate_target, locate_box)
+
+
+@dataclass(frozen=True)
+class Observer:
+    """An ``observe`` stage made of three vision functions (see :func:`observe_with`)."""
+
+    locate_spheres: object
+    locate_target: object
+    locate_box: object
+
+    def __post_init__(self):
+        for name in ("locate_spheres", "locate_target", "locate_box"):
+            value = getattr(self, name)
+            if not callable(value):
+                raise TypeError(f"{name} must be callable, got {type(value).__name__}")
+
+    def __call__(self, images, cameras):
+        spheres = self.locate_spheres(images, cameras)
+        if not isinstance(spheres, Mapping) or "red" not in spheres:
+            raise TypeError(f"locate_spheres ({describe_stage(self.locate_spheres)}) must "
+                            f"return a dict with a 'red' entry, got {type(spheres).__name__}")
+        return {"end_effector": spheres["red"], "target": self.locate_target(images, cameras),
+                "box": self.locate_box(images, cameras)}
+
+    @property
+    def label(self):
+        """Whose each function is, for a figure's title."""
+        return ", ".join(describe_stage(f) for f in
+                         (self.locate_spheres, self.locate_target, self.locate_box))
+
+
 def describe_stage(stage):
     """Return a short text naming a stage: ``"your controller"`` or ``"the kit's observe"``.
 
     A :class:`ivrkit.coursework.Stage` is yours or the kit's reference, as it says (its
-    ``label`` also gives the reason, for a longer note); a stage with a ``label`` of its own
-    (a stand-in, :class:`ivrkit.control.VisionStage`) gives that; a :func:`functools.partial` is named after its function;
-    a function of ivrkit is the kit's, any other is yours.
+    ``label`` also gives the reason, for a longer note); a stage with a ``label`` of its own (a
+    stand-in, an :class:`Observer`) gives that; a :func:`functools.partial` is named after its
+    function; a function of ivrkit is the kit's, any other is yours.
 
     Parameters
     ----------

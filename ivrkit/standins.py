@@ -224,3 +224,8 @@ def observation(sim):
         truth = sim.truth()
         return {"end_effector": truth.end_effector, "target": truth.target, "box": truth.box}
     return StandIn(observe, "the simulator's end effector, target and box")
+
+
+#: For ``joint_positions(q)``: the four spheres' centres of ``q`` by pybullet's link states, m.
+sphere_centres = StandIn(arm.sphere_positions,
+                         "the simulator's sphere centres (pybullet's link states)")

@@ -26,14 +26,13 @@ pinv_controller"``); a :class:`ivrkit.coursework.Stage` says itself which it is.
 """
 
 import functools
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from ivrkit import law, loop, vision
 from ivrkit.checks import check_number
-from ivrkit.loop import Tick, checked_velocity, observed_parts  # noqa: F401 (the loop's, named here too)
+from ivrkit.loop import Tick, checked_velocity, observed_parts  # noqa: F401 (named here too)
 
 def pinv_controller(tick, *, kp=2.5, kd=1.0, damping=0.3, nullspace=False, avoid_gain=1.5,
                     avoid_softness=0.3):
@@ -180,8 +179,9 @@ def observe_with(locate_spheres=None, locate_target=None, locate_box=None):
 
 
 @dataclass(frozen=True)
-class VisionStage:
-    """An ``observe`` stage made of three vision functions (see :func:`observe_with`)."""
+class VisionStage(loop.Observer):
+    """An ``observe`` stage made of three vision functions (see :func:`observe_with`): the
+    student side's :class:`ivrkit.loop.Observer`, with the kit's vision for any not given."""
 
     locate_spheres: object = None
     locate_target: object = None
@@ -191,25 +191,9 @@ class VisionStage:
         defaults = {"locate_spheres": vision.locate_spheres,
                     "locate_target": vision.locate_target, "locate_box": vision.locate_box}
         for name, default in defaults.items():
-            value = getattr(self, name)
-            if value is None:
+            if getattr(self, name) is None:
                 object.__setattr__(self, name, default)
-            elif not callable(value):
-                raise TypeError(f"{name} must be callable, got {type(value).__name__}")
-
-    def __call__(self, images, cameras):
-        spheres = self.locate_spheres(images, cameras)
-        if not isinstance(spheres, Mapping) or "red" not in spheres:
-            raise TypeError(f"locate_spheres ({describe_stage(self.locate_spheres)}) must "
-                            f"return a dict with a 'red' entry, got {type(spheres).__name__}")
-        return {"end_effector": spheres["red"], "target": self.locate_target(images, cameras),
-                "box": self.locate_box(images, cameras)}
-
-    @property
-    def label(self):
-        """Whose each function is, for a figure's title."""
-        return ", ".join(describe_stage(f) for f in
-                         (self.locate_spheres, self.locate_target, self.locate_box))
+        super().__post_init__()
 
 
 def describe_stage(stage):

@@ -268,14 +268,16 @@ def test_the_wheel_describes_the_kit_and_needs_no_instructors_package(kit):
 
 # -- a perfect student in the kit ------------------------------------------------------------------
 
-#: The notebooks a student can run in the kit alone today. 04, 06, 07 and 09 still name the
-#: reference in their visible cells (04's colour masks and closest point, 06-07's closed loop,
-#: ivrkit.control, 09's discs and closest point): issue 21's part still to do.
+#: The notebooks a student can run in the kit alone today. 04 and 09 still name the reference in
+#: their visible cells (04's colour masks and closest point, 09's discs and closest point):
+#: issue 21's part still to do.
 KIT_READY = ("01_sinusoidal_motion", "02_reconstruction", "03_angle_estimation",
-             "05_forward_kinematics", "08_joint1_moving")
+             "05_forward_kinematics", "06_closed_loop_control", "07_null_space_control",
+             "08_joint1_moving")
 #: Which stage label each notebook prints when the student's earlier notebook stands beside it.
 OWN_STAGES = {"03_angle_estimation": "your locate_spheres", "05_forward_kinematics":
-              "your locate_spheres", "08_joint1_moving": "your locate_spheres"}
+              "your locate_spheres", "06_closed_loop_control": "your locate_spheres",
+              "07_null_space_control": "your controller", "08_joint1_moving": "your locate_spheres"}
 
 EXECUTE = """
 import sys
@@ -348,4 +350,20 @@ def test_a_perfect_student_runs_through_in_the_kit(kit, kit_python, tmp_path):
 
 
 def test_notebook_06_alone_runs_on_the_simulators_stand_ins(kit, kit_python, tmp_path):
-    pytest.xfail("06's visible cells still run ivrkit.control's loop, which the kit does not hold")
+    """06 with its own answers and no 02-05 beside it: the simulator stands in for the vision of
+    02 and 04 (and gives the box), and its figures say so."""
+    name = "06_closed_loop_control"
+    folder = tmp_path / "alone" / "only"
+    folder.mkdir(parents=True)
+    released = nbformat.read(kit / "notebooks" / f"{name}.ipynb", as_version=4)
+    solution = nbformat.read(SOLUTIONS / f"{name}.ipynb", as_version=4)
+    path = folder / f"{name}.ipynb"
+    nbformat.write(perfect_student(released, solution), path)
+    assert run_notebooks(kit_python, [path]) == {path: None}
+    printed = outputs(path)
+    assert ("vision: the simulator's sphere positions, the simulator's target position, "
+            "the simulator's box position") in printed, printed[-2000:]
+    nb = nbformat.read(path, as_version=4)
+    figures = [out for cell in nb.cells if cell.cell_type == "code"
+               for out in cell.get("outputs", []) if "image/png" in out.get("data", {})]
+    assert len(figures) >= 3, f"06 drew {len(figures)} figures"
