@@ -3,8 +3,8 @@
 Notebook 03 estimates joint angles from 3-D sphere positions; those positions should come from
 the ``locate_spheres`` the student wrote in notebook 02, so that figures 1–3 show *their* whole
 pipeline. :func:`student_stage` finds the student's earlier notebook beside this one, runs its
-imports and its solution cells (and nothing else: no figures, no tests) in a namespace of their
-own, and returns the function. Where the notebook is absent, or the function is missing or
+imports, the cells that only define helpers, and its solution cells (and nothing else: no
+figures, no tests) in a namespace of their own, and returns the function. Where the notebook is absent, or the function is missing or
 unfinished (it still raises ``NotImplementedError``), the ``reference`` the notebook gives stands
 in: a stand-in from the simulator (:mod:`ivrkit.standins`: the truth, pybullet's kinematics),
 never an answer. The returned :class:`Stage` says which was used, so that figures can tell
@@ -121,7 +121,7 @@ def names_notebook(file_stem, stem):
     return file_stem.endswith(stem) and file_stem[-len(stem) - 1] in _SEPARATORS
 
 
-def student_stage(notebook, name, *, reference, folder=None, world=None):
+def student_stage(notebook, name, *, reference, folder=None, world=None, uses=None):
     """Return the student's function ``name`` from their earlier ``notebook``, or ``reference``.
 
     Parameters
@@ -139,6 +139,11 @@ def student_stage(notebook, name, *, reference, folder=None, world=None):
     world : ivrkit.World, optional
         The world the earlier notebook's cells run in (its ``world`` and ``STUDENT_ID``);
         :meth:`ivrkit.World.original` by default.
+    uses : dict str -> callable, optional
+        The earlier notebook's own earlier stages, by the name its cells call them: 04's
+        ``locate_target`` calls ``closest_point``, which 04 loads from 02 in a cell that
+        records (not run here), so a later notebook passes ``uses={"closest_point": ...}``.
+        Given to the student's function only, never to ``reference``.
 
     Returns
     -------
@@ -162,6 +167,7 @@ def student_stage(notebook, name, *, reference, folder=None, world=None):
     function, why = _load(str(path.resolve()), stat.st_mtime_ns, stat.st_size, name, world)
     if function is None:
         return Stage(reference, name, False, why)
+    function.__globals__.update(uses or {})
     return Stage(function, name, True, why)
 
 
@@ -176,7 +182,7 @@ def _load(path, mtime, size, name, world):
         if cell.cell_type != "code":
             continue
         source = _plain(cell.source)
-        if not (cell_role(cell) == "solution" or _only_imports(source)):
+        if not (cell_role(cell) == "solution" or _only_definitions(source)):
             continue
         try:
             exec(compile(source, f"<{Path(path).name}>", "exec"), namespace)
@@ -198,12 +204,19 @@ def _plain(source):
                      if not line.lstrip().startswith(("%", "!")))
 
 
-def _only_imports(source):
+def _only_definitions(source):
+    """Whether a cell only imports and defines (the imports cell, a cell of helpers the solution
+    cells use): running it draws nothing and runs no test.
+
+    >>> _only_definitions("import numpy as np\\ndef f(x):\\n    return x"), _only_definitions("f(1)")
+    (True, False)
+    """
     try:
         body = ast.parse(source).body
     except SyntaxError:
         return False
-    return bool(body) and all(isinstance(node, (ast.Import, ast.ImportFrom)) for node in body)
+    return bool(body) and all(isinstance(node, (ast.Import, ast.ImportFrom, ast.FunctionDef,
+                                                ast.ClassDef)) for node in body)
 
 
 def _defined(source):
