@@ -235,7 +235,7 @@ def student_files(root):
     return sorted(files)
 
 
-def build_wheel(destination, *, root=None, readme=None):
+def build_wheel(destination, *, root=None, readme=None, files=None):
     """Build the student kit's wheel of ivrkit (:func:`student_files`) into ``destination``.
 
     Parameters
@@ -246,6 +246,10 @@ def build_wheel(destination, *, root=None, readme=None):
     readme : str, optional
         The wheel's long description: the kit's README (the repository's README, written for
         instructors, is never copied).
+    files : sequence of str, optional
+        The checkout's files to package, relative to ``root``: the student side
+        (:func:`student_files`) by default; the Gradescope autograder passes every file of
+        the package (:func:`package_files`).
 
     Returns
     -------
@@ -274,7 +278,7 @@ def build_wheel(destination, *, root=None, readme=None):
         (source / "README.md").write_text(
             readme or STUDENT_README.format(course="ivrkit", plan="Do the notebooks in order."),
             encoding="utf-8")
-        for name in student_files(root):
+        for name in (student_files(root) if files is None else files):
             (source / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(root / name, source / name)
         result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
@@ -286,6 +290,18 @@ def build_wheel(destination, *, root=None, readme=None):
         target = destination / built[0].name
         shutil.copy2(built[0], target)
     return target
+
+
+def package_files(root):
+    """Every file of the ivrkit package in checkout ``root``, relative to it (no bytecode).
+
+    >>> "ivrkit/__init__.py" in package_files(project_root())
+    True
+    """
+    root = Path(root)
+    return sorted(path.relative_to(root).as_posix() for path in (root / "ivrkit").rglob("*")
+                  if path.is_file() and "__pycache__" not in path.parts
+                  and path.suffix != ".pyc")
 
 
 def student_requirements(requirements, wheel):

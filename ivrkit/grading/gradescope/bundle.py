@@ -26,9 +26,6 @@ configuration (``PIP_INDEX_URL``, ``PIP_FIND_LINKS``, ``pip.conf``) to install t
 """
 
 import re
-import shutil
-import subprocess
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -112,34 +109,6 @@ def grader_requirements(requirements, wheel):
     return "\n".join(lines) + "\n"
 
 
-def instructors_wheel(destination, root):
-    """Build the whole ivrkit package (every module and its data) into ``destination``.
-
-    Unlike the student kit's wheel (:func:`ivrkit.coursework.kit.build_wheel`), nothing is left
-    out: grading runs the kit's reference stages. Only ``pyproject.toml``, ``README.md`` and
-    ``ivrkit/`` are copied to build from, so nothing else of the checkout gets in.
-
-    Raises
-    ------
-    RuntimeError
-        If pip cannot build it (with pip's message).
-    """
-    root = Path(root)
-    with tempfile.TemporaryDirectory(prefix="ivrkit-gradescope-") as scratch:
-        source = Path(scratch) / "src"
-        source.mkdir()
-        for name in ("pyproject.toml", "README.md"):
-            shutil.copy2(root / name, source / name)
-        shutil.copytree(root / "ivrkit", source / "ivrkit",
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-                                 "-w", str(destination), str(source)],
-                                capture_output=True, text=True)
-        if result.returncode != 0:
-            raise RuntimeError(f"building ivrkit's wheel failed:\n{result.stderr[-3000:]}")
-    return sorted(Path(destination).glob("ivrkit-*.whl"))[-1]
-
-
 def _add(archive, name, data, executable=False):
     info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
     info.compress_type = zipfile.ZIP_DEFLATED
@@ -176,7 +145,7 @@ def write_autograder(solutions, out, *, root=None, timeout=300.0):
     ...
     FileNotFoundError: solutions must be a folder of solution notebooks, got 'no/such/folder'
     """
-    from ivrkit.coursework.kit import project_root
+    from ivrkit.coursework.kit import build_wheel, package_files, project_root
 
     notebooks = sorted(Path(solutions).glob("*.ipynb"))
     if not notebooks:
@@ -189,7 +158,9 @@ def write_autograder(solutions, out, *, root=None, timeout=300.0):
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ivrkit-wheel-") as scratch:
-        wheel = instructors_wheel(scratch, root)
+        # The whole package, nothing left out: grading runs the kit's reference stages.
+        wheel = build_wheel(scratch, root=root, files=package_files(root),
+                            readme=(root / "README.md").read_text(encoding="utf-8"))
         requirements = grader_requirements(
             (root / "environment.txt").read_text(encoding="utf-8"), f"wheels/{wheel.name}")
         setup = SETUP_SH.replace("@UV_VERSION@", UV_VERSION).replace(
