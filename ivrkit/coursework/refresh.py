@@ -1,7 +1,8 @@
 """Store the reference outputs that nbval checks: ``python -m ivrkit refresh solutions/*.ipynb``.
 
 nbval (``pytest --nbval-lax``) runs every solution notebook and compares the outputs of the cells
-marked ``# NBVAL_CHECK_OUTPUT`` with the outputs stored in the notebook. This command executes
+tagged ``nbval-check-output`` (cell metadata, invisible to students) with the outputs stored in
+the notebook. This command executes
 each notebook in a fresh kernel and stores exactly those outputs; every other output is cleared,
 so the solution notebooks stay small and diff well. Run it after changing a marked cell.
 """
@@ -9,11 +10,12 @@ so the solution notebooks stay small and diff well. Run it after changing a mark
 import sys
 from pathlib import Path
 
-MARKER = "# NBVAL_CHECK_OUTPUT"
+#: The cell tag nbval checks the outputs of (``--nbval-lax``).
+TAG = "nbval-check-output"
 
 
 def refresh_notebook(path, *, timeout=600):
-    """Execute one notebook and keep only the outputs of its ``# NBVAL_CHECK_OUTPUT`` cells.
+    """Execute one notebook and keep only the outputs of its cells tagged :data:`TAG`.
 
     Parameters
     ----------
@@ -44,7 +46,7 @@ def refresh_notebook(path, *, timeout=600):
     for before, after in zip(original.cells, executed.cells):
         if before.cell_type != "code":
             continue
-        if MARKER in before.source:
+        if TAG in before.metadata.get("tags", ()):
             # nbval treats a cell with outputs but no execution count as never run.
             before.execution_count = after.execution_count
             before.outputs = [output for output in after.outputs
