@@ -16,25 +16,27 @@ def test_without_stages_the_simulators_stand_ins_run_it_and_say_so():
     with ivrkit.Sim(image_size=32) as sim:
         run = loop.follow_target(sim, 3.0, progress=False)
     assert run.stages == {"observe": "the simulator's end effector, target and box",
-                          "controller": "the simulator's inverse kinematics"}
+                          "controller": "the simulator's inverse kinematics",
+                          "forward_kinematics": standins.end_effector.label}
     gap = np.linalg.norm(run.end_effector - run.target, axis=1)
     assert gap[-1] < gap[0] - 1.0, f"the stand-ins' arm did not close in: {gap[0]:.2f} -> {gap[-1]:.2f} m"
 
 
 def test_your_controller_runs_the_same_in_the_student_loop_as_in_the_reference_loop():
-    # Only the end effector's prediction (pybullet's link state against the reference's FK) and
-    # the tracks' velocity differ; on the simulator's truth every estimate is accepted, so the
-    # runs agree to pybullet's single precision.
+    # Only the tracks' velocity differs; on the simulator's truth every estimate is accepted, so
+    # the runs agree to pybullet's single precision.
     def proportional(tick):
         return np.linalg.pinv(standins.jacobian(tick.q)) @ (2.0 * (tick.goal - tick.end_effector))
     runs = []
     for follow in (loop.follow_target, control.follow_target):
         with ivrkit.Sim(image_size=32) as sim:
             runs.append(follow(sim, 2.0, observe=truth(sim), controller=proportional,
+                               forward_kinematics=standins.end_effector,
                                q_start=[0, 0.3, 0.3, 0.3], progress=False))
     student, reference = runs
-    assert student.stages == reference.stages == {"observe": "your lambda",
-                                                  "controller": "your proportional"}
+    assert student.stages == reference.stages == {
+        "observe": "your lambda", "controller": "your proportional",
+        "forward_kinematics": "the simulator's end effector (pybullet's link states)"}
     np.testing.assert_allclose(student.q, reference.q, atol=1e-4)
     np.testing.assert_allclose(student.end_effector, reference.end_effector, atol=1e-3)
 
@@ -46,7 +48,8 @@ def test_the_reference_loop_is_this_loop_with_its_stages():
         run = control.follow_target(sim, 0.3, progress=False)
     assert isinstance(run, loop.Run)
     assert run.stages == {"observe": "the kit's vision.observe",
-                          "controller": "the kit's pinv_controller"}
+                          "controller": "the kit's pinv_controller",
+                          "forward_kinematics": "the kit's forward_kinematics"}
 
 
 def test_keep_out_moves_the_goal_your_controller_is_given():
@@ -66,6 +69,7 @@ def test_keep_out_moves_the_goal_your_controller_is_given():
     ({"nullspace": True}, ValueError, r"nullspace=True turns on the reference controller's"),
     ({"controller": 3}, TypeError, r"controller must be callable, got int"),
     ({"speed": 2}, TypeError, r"unexpected keyword 'speed'"),
+    ({"forward_kinematics": "fk"}, TypeError, r"forward_kinematics must be callable, got str"),
 ])
 def test_it_refuses_what_it_cannot_run(kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -77,3 +81,37 @@ def test_an_unfit_controller_is_named_with_its_tick():
         return np.zeros(3)
     with ivrkit.Sim(image_size=32) as sim, pytest.raises(ValueError, match=r"your broken returned shape \(3,\) at tick 0"):
         loop.follow_target(sim, 0.3, controller=broken, progress=False)
+
+
+def proportional(tick):
+    """Towards the goal from where the loop takes the end effector to be (its tick)."""
+    return np.linalg.pinv(standins.jacobian(tick.q)) @ (2.0 * (tick.goal - tick.end_effector))
+
+
+def test_a_wrong_forward_kinematics_costs_the_tracking():
+    # 06's loop with a student's FK that is 0.5 m off in x: vision's red sphere disagrees with it
+    # by more than the gate, so it is set aside and the wrong FK steers the arm (the right one
+    # sets it aside only while the motors lag the command by more than the gate).
+    shift = np.array([0.5, 0.0, 0.0])
+    wrong = loop.labelled(lambda q: standins.end_effector(q) + shift, "your forward_kinematics (05)")
+    runs = {}
+    for name, fk in (("right", standins.end_effector), ("wrong", wrong)):
+        with ivrkit.Sim(image_size=32) as sim:
+            runs[name] = loop.follow_target(sim, 3.0, observe=truth(sim), controller=proportional,
+                                            forward_kinematics=fk, q_start=[0, 0.3, 0.3, 0.3],
+                                            progress=False)
+    assert runs["wrong"].stages["forward_kinematics"] == "your forward_kinematics (05)"
+    seen = {name: run.end_effector_seen.mean() for name, run in runs.items()}
+    assert seen["right"] > 0.5 and seen["wrong"] == 0.0, f"vision's end effector accepted: {seen}"
+    late = runs["right"].t >= 2.0
+    apart = np.linalg.norm(runs["wrong"].end_effector - runs["right"].end_effector, axis=1)[late]
+    assert apart.min() > 0.3, f"the wrong FK's end effector came within {apart.min():.2f} m of the right one's"
+    error = {name: run.tracking_error()[late].mean() for name, run in runs.items()}
+    assert error["wrong"] > error["right"] + 0.1, \
+        f"mean tracking error over the last second (m): {error}; expected the wrong FK's 0.1 m larger"
+
+
+def test_a_forward_kinematics_that_returns_no_position_is_named():
+    with ivrkit.Sim(image_size=32) as sim, pytest.raises(
+            ValueError, match=r"forward_kinematics \(your <lambda>|forward_kinematics \(your lambda\)"):
+        loop.follow_target(sim, 0.2, forward_kinematics=lambda q: q[:2], progress=False)

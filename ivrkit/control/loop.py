@@ -45,11 +45,12 @@ from ivrkit.loop import (FALLBACKS, KEEP_OUT, ControlConfig, Run,  # noqa: F401 
                          configure, follow_target_signature, check_stages, example_run, run_loop)
 
 # Who runs each stage when follow_target is given none (Run.stages).
-_KIT_STAGES = {"observe": "the kit's vision.observe", "controller": "the kit's pinv_controller"}
+_KIT_STAGES = {"observe": "the kit's vision.observe", "controller": "the kit's pinv_controller",
+               "forward_kinematics": "the kit's forward_kinematics"}
 
 
-def follow_target(sim, seconds, *, observe=None, controller=None, config=None, progress=True,
-                  **settings):
+def follow_target(sim, seconds, *, observe=None, controller=None, forward_kinematics=None,
+                  config=None, progress=True, **settings):
     """Run the closed loop for ``seconds`` of simulated time and record what happened.
 
     Parameters
@@ -65,6 +66,9 @@ def follow_target(sim, seconds, *, observe=None, controller=None, config=None, p
     controller : callable ``(Tick) -> (4,)``, optional
         The control stage: the joint velocity in rad/s for one :class:`ivrkit.control.Tick`.
         Default :func:`ivrkit.control.pinv_controller` with the gains of ``config``.
+    forward_kinematics : callable ``(4,) -> (3,)``, optional
+        The model of the end effector the loop's filter predicts it with (see
+        :func:`ivrkit.loop.follow_target`). Default :func:`ivrkit.kinematics.forward_kinematics`.
     config : ControlConfig, optional
         The loop's settings; the defaults of :class:`ControlConfig` if not given.
     progress : bool
@@ -104,7 +108,7 @@ def follow_target(sim, seconds, *, observe=None, controller=None, config=None, p
     ...     run = follow_target(sim, 0.5, controller=proportional, q_start=[0, 0.3, 0.3, 0.3],
     ...                         observe=lambda images, cameras: sim.truth(), progress=False)
     >>> run.stages
-    {'observe': 'your lambda', 'controller': 'your proportional'}
+    {'observe': 'your lambda', 'controller': 'your proportional', 'forward_kinematics': "the kit's forward_kinematics"}
     >>> follow_target(None, 1.0, speed=2)
     Traceback (most recent call last):
     ...
@@ -112,16 +116,19 @@ def follow_target(sim, seconds, *, observe=None, controller=None, config=None, p
     """
     config = configure(config, settings, "follow_target")
     seconds = check_number("seconds", seconds, low=0, low_open=True)
-    check_stages(observe, controller)
+    check_stages(observe, controller, forward_kinematics)
     if controller is not None and config.nullspace:
         raise ValueError("nullspace=True turns on the kit controller's null-space term; with a "
                          "controller of your own, add the term in it (keep_out still applies)")
     labels = {"observe": _KIT_STAGES["observe"] if observe is None
               else stages.describe_stage(observe),
-              "controller": stages.describe_stage(controller or stages.pinv_controller)}
+              "controller": stages.describe_stage(controller or stages.pinv_controller),
+              "forward_kinematics": _KIT_STAGES["forward_kinematics"] if forward_kinematics is None
+              else stages.describe_stage(forward_kinematics)}
     return run_loop(sim, seconds, config, sense=_look if observe is None else _observer(observe),
                     controller=controller or stages.kit_controller(config), labels=labels,
-                    forward_kinematics=_forward_kinematics, track=estimates._Track,
+                    forward_kinematics=forward_kinematics or _forward_kinematics,
+                    track=estimates._Track,
                     progress=progress)
 
 

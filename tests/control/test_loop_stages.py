@@ -140,9 +140,11 @@ def test_the_default_stages_are_the_kits_law_passed_explicitly():
         np.testing.assert_array_equal(getattr(default, field), getattr(explicit, field),
                                       err_msg=field)
     assert default.stages == {"observe": "the kit's vision.observe",
-                              "controller": "the kit's pinv_controller"}
+                              "controller": "the kit's pinv_controller",
+                              "forward_kinematics": "the kit's forward_kinematics"}
     assert explicit.stages == {"observe": "the kit's observe",
-                               "controller": "the kit's pinv_controller"}
+                               "controller": "the kit's pinv_controller",
+                               "forward_kinematics": "the kit's forward_kinematics"}
 
 
 def test_a_proportional_controller_reaches_a_static_target():
@@ -235,6 +237,6 @@ def test_stages_must_be_callable_and_the_null_space_term_yours():
 def test_follow_targets_signature_lists_the_stages_and_every_setting():
     parameters = inspect.signature(control.follow_target).parameters
     fields = [f.name for f in dataclasses.fields(control.ControlConfig)]
-    assert list(parameters)[:6] == ["sim", "seconds", "observe", "controller", "config",
-                                    "progress"]
-    assert list(parameters)[6:] == fields
+    assert list(parameters)[:7] == ["sim", "seconds", "observe", "controller",
+                                    "forward_kinematics", "config", "progress"]
+    assert list(parameters)[7:] == fields
