@@ -22,6 +22,8 @@ from ivrkit.plots.series import plot_xyz, rqt_plot
 from ivrkit.workspace import workspace_distance
 
 _UNREACHABLE = {"color": "#f0c0c0", "alpha": 0.5, "lw": 0}
+# What vision saw, dotted over the truth: colours that stand out on the true lines' blue and red.
+_OBSERVED = {"endpos": "#20a020", "target": "#202020"}
 
 
 def angle_label(angle):
@@ -142,11 +144,47 @@ def plot_tracking(run, axes=None, *, estimates=False, box=False):
     axes = plot_xyz(run.t, series, axes)
     for ax in axes:
         for line in ax.get_lines():
-            if line.get_label().startswith("/observed"):
-                line.set(ls=":", lw=1.0)
+            name = line.get_label()
+            if name.startswith("/observed"):
+                # on top of everything, in a colour of its own: they show where vision saw
+                # what the truth says, and where it saw something else
+                line.set(ls=(0, (1, 1.2)), lw=1.8, zorder=4,
+                         color=_OBSERVED.get(name.split("/")[2].split("_")[0], "k"))
+            elif name.startswith("/endpos"):
+                line.set(lw=1.3, zorder=3)  # the result, on the target it follows
+            else:
+                line.set(lw=2.6, zorder=2, alpha=0.8)  # wide, so it shows round the end effector
         shade_unreachable(ax, run.t, run.target)
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+        ax.get_legend().remove()
+    legend_outside(axes[0])
     return axes
+
+
+def legend_outside(ax, **options):
+    """Put the legend of ``ax`` to the right of its data, where it covers nothing.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    **options
+        More options for :meth:`matplotlib.axes.Axes.legend` (``fontsize``, ``ncol``, ...).
+
+    Returns
+    -------
+    ax : matplotlib Axes
+
+    >>> ax = plt.figure().add_subplot()
+    >>> _ = ax.plot([0, 1], label="a")
+    >>> legend = legend_outside(ax).get_legend()
+    >>> ax.figure.canvas.draw()
+    >>> bool(legend.get_window_extent().x0 > ax.get_window_extent().x1)
+    True
+    """
+    settings = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
+                "fontsize": 7, "frameon": False}
+    settings.update(options)
+    ax.legend(**settings)
+    return ax
 
 
 def plot_tracking_error(run, ax=None, *, after=3.0):
@@ -179,8 +217,7 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
     ax.axvline(after, color="k", lw=0.8, ls="--")
     ax.set_title(f"RMS of ‖x_e − p‖ − w(p) over t ≥ {after:g} s: "
                  f"{run.rms_tracking_error(after=after):.3f} m", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    return ax
+    return legend_outside(ax, fontsize=8)
 
 
 def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
@@ -206,20 +243,23 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
     if ax is None:
         _, ax = plt.subplots(figsize=(9, 3.2))
     colours = ["#1f3fbf", "#d62020", "#20a020", "#e0a000"]
-    for colour, (label, run) in zip(colours, runs.items()):
-        ax.plot(run.t, run.clearance, color=colour, lw=1.6,
+    # each run's lines thinner than the last one's, so that where runs agree the earlier ones
+    # still show round the later ones
+    widths = np.linspace(3.2, 1.4, max(len(runs), 2))
+    for colour, width, (label, run) in zip(colours, widths, runs.items()):
+        ax.plot(run.t, run.clearance, color=colour, lw=width,
                 label=f"{label}: whole arm (min {run.clearance.min():.2f} m)")
         spheres = dict(zip(geometry.SPHERE_COLOURS, run.spheres.transpose(1, 0, 2)))
         gaps = part_clearances(spheres, run.box)
         for style, part in zip((":", "-.", "--"), parts):
-            ax.plot(run.t, gaps[part], color=colour, lw=1.0, ls=style, label=f"{label}: {part}")
+            ax.plot(run.t, gaps[part], color=colour, lw=width / 2, ls=style,
+                    label=f"{label}: {part}")
     ax.axhline(0, color="k", lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("clearance to the box (m)")
     ax.grid(True, color="#d0d0d0", lw=0.6)
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.85, ncol=2)
     ax.margins(x=0)
-    return ax
+    return legend_outside(ax)
 
 
 def _box_edges(centre):
