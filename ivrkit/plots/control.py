@@ -207,10 +207,13 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
     """
     distance = np.linalg.norm(run.end_effector - run.target, axis=1)
     floor = workspace_distance(run.target)
-    ax = rqt_plot(run.t, {"‖x_e − p‖ (end effector to target)": distance,
+    whole = "‖x_e − p‖ (end effector to target)"
+    # the distance is the sum of the other two, so it lies on one of them: wide and pale
+    # underneath, it shows round whichever it follows
+    ax = rqt_plot(run.t, {whole: distance,
                           "w(p): target's distance from the reachable workspace": floor,
                           "‖x_e − p‖ − w(p): the tracking error that counts": distance - floor},
-                  ax, ylabel="distance (m)")
+                  ax, ylabel="distance (m)", styles={whole: {"lw": 4.0, "alpha": 0.4}})
     ax.fill_between(run.t, 0, floor, color="#c0c0c0", alpha=0.6, lw=0,
                     label="no controller can get closer")
     shade_unreachable(ax, run.t, run.target)
@@ -252,7 +255,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
         spheres = dict(zip(geometry.SPHERE_COLOURS, run.spheres.transpose(1, 0, 2)))
         gaps = part_clearances(spheres, run.box)
         for style, part in zip((":", "-.", "--"), parts):
-            ax.plot(run.t, gaps[part], color=colour, lw=width / 2, ls=style,
+            ax.plot(run.t, gaps[part], color=colour, lw=max(width / 2, 1.0), ls=style,
                     label=f"{label}: {part}")
     ax.axhline(0, color="k", lw=0.8)
     ax.set_xlabel("time (s)")

@@ -279,6 +279,9 @@ OWN_STAGES = {"03_angle_estimation": "your locate_spheres",
               "06_closed_loop_control": "your locate_spheres",
               "07_null_space_control": "your controller",
               "08_joint1_moving": "your locate_spheres", "09_black_joints": "your joint_angles"}
+# 06's loop on the student's FK of 05; 07's runs on the student's vision of 02 and 04.
+MORE_OWN_STAGES = {"06_closed_loop_control": "forward kinematics: your forward_kinematics (05)",
+                   "07_null_space_control": "vision: your locate_spheres, your locate_target"}
 
 EXECUTE = """
 import sys
@@ -348,6 +351,8 @@ def test_a_perfect_student_runs_through_in_the_kit(kit, kit_python, tmp_path):
     assert failed == {}, f"a perfect student's notebooks fail in the kit: {failed}"
     for name, label in OWN_STAGES.items():
         assert label in outputs(folder / f"{name}.ipynb"), f"{name}: figures not from {label}"
+    for name, label in MORE_OWN_STAGES.items():
+        assert label in outputs(folder / f"{name}.ipynb"), f"{name}: figures not from {label}"
 
 
 def test_notebook_06_alone_runs_on_the_simulators_stand_ins(kit, kit_python, tmp_path):
@@ -364,6 +369,7 @@ def test_notebook_06_alone_runs_on_the_simulators_stand_ins(kit, kit_python, tmp
     printed = outputs(path)
     assert ("vision: the simulator's sphere positions, the simulator's target position, "
             "the simulator's box position") in printed, printed[-2000:]
+    assert "forward kinematics: the simulator's end effector" in printed, printed[-2000:]
     nb = nbformat.read(path, as_version=4)
     figures = [out for cell in nb.cells if cell.cell_type == "code"
                for out in cell.get("outputs", []) if "image/png" in out.get("data", {})]
