@@ -1,6 +1,7 @@
 """Hard arm poses for the tests of notebooks 02, 03 and 09: the sphere centres of given joint
-angles, the joint angles that hide the red sphere behind the green one in a camera, and which
-spheres a render shows clear.
+angles, the joint angles that hide the red sphere behind the green one in a camera, when a motion
+passes the q3 = +-pi/2 singularity (:func:`singular_moments`), and which spheres a render shows
+clear.
 
 The tests draw their own seeded random poses and judge a student's function against the
 simulator's truth. Random joint angles rarely hide a sphere wholly, so :func:`hiding_q4` finds
@@ -120,6 +121,43 @@ def hiding_q4(q2, q3, camera, *, steps=1001):
         ray = (green - position) / np.linalg.norm(green - position)
         misalignment.append(np.arccos(np.clip(ray @ (red - green) / geometry.LINK_LENGTHS[2], -1, 1)))
     return float(candidates[int(np.argmin(misalignment))])
+
+
+def singular_moments(signals, *, duration=30.0, within=0.05, step=0.01):
+    """When a motion brings joint 3 to the singularity: the times of its closest approaches to
+    q3 = +-pi/2, one per pass that comes within ``within`` of it.
+
+    Parameters
+    ----------
+    signals : callable
+        Joint targets of time, ``(n,) -> (n, 4)`` radians (``world.sinusoidal_joints``).
+    duration : float, seconds
+        The motion runs from 0 to ``duration``.
+    within : float, radians
+        How close to +-pi/2 a pass must come.
+    step : float, seconds
+        How finely the motion is sampled.
+
+    Returns
+    -------
+    (k,) float, seconds
+        In time order; empty if q3 never comes within ``within`` of +-pi/2.
+
+    >>> from ivrkit.world import World
+    >>> singular_moments(World.original().sinusoidal_joints).round(2)
+    array([ 9., 27.])
+    """
+    duration = check_number("duration", duration, low=0, low_open=True)
+    t = np.arange(0.0, duration + step / 2, check_number("step", step, low=0, low_open=True))
+    q3 = np.asarray(signals(t), dtype=float)[:, 2]
+    gap = np.pi / 2 - np.abs(q3)
+    near = gap <= check_number("within", within, low=0)
+    # A pass starts where q3 comes near, or crosses to the other side while near.
+    side = np.sign(q3)
+    starts = np.flatnonzero(near & ~np.r_[False, near[:-1] & (side[1:] == side[:-1])])
+    ends = np.r_[starts[1:], len(t)]
+    return np.array([t[a + np.argmin(np.where(near[a:b], gap[a:b], np.inf))]
+                     for a, b in zip(starts, ends)])
 
 
 @dataclass(frozen=True)

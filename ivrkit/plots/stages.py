@@ -24,6 +24,9 @@ from ivrkit.plots.vision import PART_COLOURS, _pixel_axes
 _MASK_COLOURS = {"yellow": "gold", "blue": "royalblue", "green": "limegreen", "red": "crimson",
                  "orange": "darkorange"}
 
+#: Colours of :func:`plot_joints_against_bar`'s estimates and their errors, one per estimate.
+_ESTIMATE_COLOURS = ("#8020c0", "#e07000", "#20a0c0")
+
 #: Markers of :func:`show_centres`, in the order labels come.
 _MARKERS = ("o", "s", "D", "^", "v")
 
@@ -125,13 +128,16 @@ def show_centres(image, centres, *, truth=None, colour="black", ax=None, margin=
     return ax
 
 
-def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints=(2, 3, 4),
-                            title=None):
-    """Figures 1–3 (or option 4.1's four): each joint's estimate over its command, with the
-    command ± ``bar`` shaded.
+def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, error_axes=None,
+                            joints=(2, 3, 4), title=None, moments=()):
+    """Figures 1–3 (or option 4.1's four): each joint's estimate over its command and its true
+    angle, with the command ± ``bar`` shaded, and under it a panel of the estimate's error.
 
     The report's requirement was an estimate within ``bar`` of the command at every frame: an
-    estimate that leaves the shaded band, or has a gap (NaN), misses it there.
+    estimate that leaves the shaded band, or has a gap (NaN), misses it there. The estimate is
+    drawn as dots, so that it shows where it lies on the command and the true angle; the panel
+    under each joint draws it minus the true angle (vision's own error) and minus the command
+    (what the bar judges). Legends sit right of the axes, over no data.
 
     Parameters
     ----------
@@ -140,32 +146,90 @@ def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, joints
         Label -> estimated q2, q3, q4 per tick, or q1..q4 (see :func:`ivrkit.plots.plot_joints`).
     bar : float, radians
         Half-width of the band around the command.
-    axes : sequence of matplotlib Axes, optional
+    axes, error_axes : sequences of matplotlib Axes, optional
+        One per joint each: where the angles and their errors go. Without ``axes``, a figure
+        with both is made; with ``axes`` but no ``error_axes``, no error panels are drawn.
     joints : sequence of int
         Which joints to plot: of 2, 3, 4 with ``(n, 3)`` estimates, of 1–4 with ``(n, 4)``.
     title : str, optional
         Drawn over the first axes (e.g. which stages made the estimates).
+    moments : sequence of float, seconds
+        Times to mark with dotted lines on every axes (e.g. when q3 reaches ±π/2).
 
     Returns
     -------
     axes : list of matplotlib Axes
+        The angles' axes, one per joint (the error panels are ``ax.error_panel``).
 
     >>> from types import SimpleNamespace
     >>> t = np.linspace(0.1, 3, 30)
     >>> recording = SimpleNamespace(t=t, command=np.zeros((30, 4)), joints=np.zeros((30, 4)))
     >>> axes = plot_joints_against_bar(recording, {"yours": np.zeros((30, 3))}, title="mine")
-    >>> axes[0].get_title(), len(axes[0].collections)
-    ('mine', 1)
+    >>> axes[0].get_title(), len(axes[0].collections), axes[0].error_panel.get_ylabel()
+    ('mine', 1, 'error (rad)')
     >>> four = plot_joints_against_bar(recording, {"yours": np.zeros((30, 4))}, joints=(1, 2, 3, 4))
     >>> [ax.get_ylabel() for ax in four]
     ['q1 (rad)', 'q2 (rad)', 'q3 (rad)', 'q4 (rad)']
     """
+    if axes is None:
+        axes, error_axes = _joint_and_error_axes(len(joints))
     axes = plot_joints(recording, joints, axes, estimates=estimates)
-    for ax, joint in zip(axes, joints):
+    for k, (ax, joint) in enumerate(zip(axes, joints)):
         command = recording.command[:, joint - 1]
         ax.fill_between(recording.t, command - bar, command + bar, color="#c0e0c0", alpha=0.5,
                         lw=0, zorder=0, label=f"command ± {bar:g} rad")
-        ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+        observed = [line for line in ax.lines if line.get_label().startswith("/observed/")]
+        for i, line in enumerate(observed):             # the estimates: dots on the lines
+            line.set(marker="o", ms=3.0, lw=0.6, mec="white", mew=0.3, zorder=3,
+                     color=_ESTIMATE_COLOURS[i % len(_ESTIMATE_COLOURS)])
+        for line in ax.lines:
+            if line.get_label().endswith("/command"):          # the command: broad and pale
+                line.set(lw=3.2, alpha=0.45)
+        ax.error_panel = None if error_axes is None else _plot_joint_errors(
+            error_axes[k], recording, estimates, joint, bar)
+        for panel in (ax, ax.error_panel):
+            if panel is not None:
+                for moment in moments:
+                    panel.axvline(moment, color="grey", ls=":", lw=1.2, zorder=1)
+                panel.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
+                             fontsize=8, framealpha=0.85)
     if title:
         axes[0].set_title(title, fontsize=10)
     return axes
+
+
+def _joint_and_error_axes(n):
+    """A figure of ``n`` joints, each an angle axes over a short error axes, all sharing t."""
+    figure = plt.figure(figsize=(11, 3.6 * n), layout="constrained")
+    outer = figure.add_gridspec(n, 1)
+    axes, error_axes = [], []
+    for k in range(n):
+        inner = outer[k].subgridspec(2, 1, height_ratios=(2.6, 1.0), hspace=0.0)
+        share = axes[0] if axes else None
+        axes.append(figure.add_subplot(inner[0], sharex=share))
+        error_axes.append(figure.add_subplot(inner[1], sharex=axes[0]))
+        axes[-1].tick_params(labelbottom=False)
+    return axes, error_axes
+
+
+def _plot_joint_errors(ax, recording, estimates, joint, bar):
+    """One joint's estimates minus its true angle (solid) and minus its command (thin), on
+    ``ax``, with ± ``bar`` shaded."""
+    for i, (label, values) in enumerate(estimates.items()):
+        values = np.asarray(values)
+        estimate = values[:, joint - (1 if values.shape[1] == 4 else 2)]
+        name = "" if len(estimates) == 1 else f" ({label})"
+        colour = _ESTIMATE_COLOURS[i % len(_ESTIMATE_COLOURS)]
+        ax.plot(recording.t, estimate - recording.joints[:, joint - 1], color=colour, lw=1.2,
+                label=f"estimate - true q{joint}{name}")
+        ax.plot(recording.t, estimate - recording.command[:, joint - 1], color=colour, lw=0.7,
+                ls="--", alpha=0.7, label=f"estimate - command{name}")
+    ax.axhspan(-bar, bar, color="#c0e0c0", alpha=0.5, lw=0, zorder=0, label=f"± {bar:g} rad")
+    ax.axhline(0, color="black", lw=0.6)
+    low, high = ax.get_ylim()
+    ax.set_ylim(min(low, -2 * bar), max(high, 2 * bar))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("error (rad)")
+    ax.grid(True, color="#d0d0d0", lw=0.6)
+    ax.margins(x=0)
+    return ax

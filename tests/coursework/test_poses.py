@@ -1,11 +1,13 @@
-"""Tests of ivrkit.coursework.poses: the hard arm poses the tests of notebooks 02 and 03 draw."""
+"""Tests of ivrkit.coursework.poses: the hard arm poses the tests of notebooks 02 and 03 draw, and
+the singular moments of a motion."""
 
 import numpy as np
 import pytest
 
 import ivrkit
 from ivrkit import geometry
-from ivrkit.coursework.poses import arm_spheres, hiding_q4
+from ivrkit.coursework.poses import arm_spheres, hiding_q4, singular_moments
+from ivrkit.world import JointSignals
 from ivrkit.coursework.scenes import seen_fraction
 
 
@@ -33,3 +35,19 @@ def test_hiding_q4_hides_the_red_sphere_from_camera_2_only():
             masks, red = sim.segmentation(), sim.truth().spheres["red"]
             seen = [seen_fraction(m["red"], red, cam, radius) for cam, m in zip(sim.cameras, masks)]
             assert seen[1] == 0 and seen[0] > 0.5, (q2, q3, seen)
+
+
+def test_singular_moments_are_the_passes_through_q3_at_pi_over_2():
+    half_pi = np.pi / 2
+    # q3 = a sin(2 pi t / 20 + phase): its extremes at t where the sine is +-1.
+    reaching = JointSignals((0, 0.3, half_pi - 0.01, 0.2), (1, 10, 20, 10), (0, 0, 0.5, 0))
+    moments = singular_moments(reaching, duration=30.0)
+    expected = (np.array([0.25, 0.75, 1.25]) * 2 * np.pi - 0.5) / (2 * np.pi) * 20
+    np.testing.assert_allclose(moments, expected[expected <= 30], atol=0.01)
+    q3 = reaching(moments)[:, 2]
+    assert np.all(np.abs(np.abs(q3) - half_pi) <= 0.05) and np.all(np.sign(q3[:-1]) != np.sign(q3[1:]))
+    short = JointSignals((0, 0.3, half_pi - 0.1, 0.2), (1, 10, 20, 10))
+    assert singular_moments(short).shape == (0,)
+    assert singular_moments(short, within=0.2).size == 3
+    with pytest.raises(ValueError, match="duration"):
+        singular_moments(reaching, duration=0)
