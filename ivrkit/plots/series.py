@@ -15,6 +15,7 @@ like the report's, for example :func:`topic` ``("joint_command", 2)`` is
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import patheffects
 
 _TOPICS = {
     "joint_command": "/robot/joint{}_position_controller/command",
@@ -56,7 +57,41 @@ def topic(kind, index):
     return _TOPICS[kind].format(index)
 
 
-def rqt_plot(t, series, ax=None, *, ylabel="", title=None, styles=None):
+#: Where :func:`place_legend` puts a legend: over the axes' upper left corner, or right of them
+#: (over no data).
+LEGEND_PLACES = {"inside": {"loc": "upper left", "framealpha": 0.85},
+                 "outside": {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0),
+                             "borderaxespad": 0.0, "framealpha": 0.85}}
+
+
+def place_legend(ax, where="inside"):
+    """Draw ``ax``'s legend in one of :data:`LEGEND_PLACES`.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    where : {"inside", "outside"}
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+
+    Raises
+    ------
+    ValueError
+        For another ``where``.
+
+    >>> _, ax = plt.subplots()
+    >>> _ = ax.plot([0, 1], label="a")
+    >>> bool(place_legend(ax, "outside").get_bbox_to_anchor().x0 > ax.get_window_extent().x1)
+    True
+    """
+    if where not in LEGEND_PLACES:
+        raise ValueError(f"where must be one of {tuple(LEGEND_PLACES)}, got {where!r}")
+    return ax.legend(fontsize=8, **LEGEND_PLACES[where])
+
+
+def rqt_plot(t, series, ax=None, *, ylabel="", title=None, styles=None, legend="inside"):
     """Plot time series the way rqt_plot does: time on x, one labelled line per topic.
 
     Parameters
@@ -70,6 +105,8 @@ def rqt_plot(t, series, ax=None, *, ylabel="", title=None, styles=None):
     title : str, optional
     styles : dict str -> dict, optional
         Extra line properties per topic (e.g. ``{"/observed/joint2": {"ls": "--"}}``).
+    legend : {"inside", "outside"}
+        Where the legend goes (:func:`place_legend`): "outside" keeps it off the data.
 
     Returns
     -------
@@ -93,9 +130,45 @@ def rqt_plot(t, series, ax=None, *, ylabel="", title=None, styles=None):
         ax.set_title(title)
     ax.grid(True, color="#d0d0d0", lw=0.6)
     ax.set_facecolor("white")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    place_legend(ax, legend)
     ax.margins(x=0)
     return ax
+
+
+#: A white edge round a marker's strokes: it keeps the marker visible on a part of its own
+#: colour (a red ring on the red sphere) and on a dark link.
+HALO = (patheffects.withStroke(linewidth=3.2, foreground="white"),)
+
+#: The shapes of :func:`mark_style`, in the order labels come: a ring round the part, then
+#: crosses and hollow shapes.
+_MARK_SHAPES = ("o", "x", "+", "s", "D")
+
+
+def mark_style(i, colour, *, size=14):
+    """How the ``i``-th label's points are marked on an image: a shape of its own
+    (:data:`_MARK_SHAPES`), in ``colour``, with a white edge that keeps it visible on anything,
+    a part of its own colour included.
+
+    Parameters
+    ----------
+    i : int
+        Which label (0 first).
+    colour : colour
+    size : float, points
+
+    Returns
+    -------
+    dict
+        Keyword arguments for ``ax.plot``.
+
+    >>> [mark_style(i, "red")["marker"] for i in range(3)]
+    ['o', 'x', '+']
+    """
+    shape = _MARK_SHAPES[i % len(_MARK_SHAPES)]
+    hollow = shape not in "+x"
+    return {"marker": shape, "ms": size * (1.3 if shape == "o" else 0.8), "mew": 1.6,
+            "mec": colour, "mfc": "none" if hollow else colour, "color": colour,
+            "path_effects": list(HALO)}
 
 
 def show_cameras(images, *, marks=None, axes=None, titles=None, zoom=None):
@@ -105,7 +178,9 @@ def show_cameras(images, *, marks=None, axes=None, titles=None, zoom=None):
     ----------
     images : pair of (H, W, 3) uint8 RGB
     marks : dict str -> pair of ((2,) float or None), optional
-        Label -> the pixel to mark in each image (None: nothing found there).
+        Label -> the pixel to mark in each image (None: nothing found there); each label gets
+        a marker of its own shape, white-edged (:func:`mark_style`), so that it shows on a part
+        of its own colour and on another label's marker at the same pixel.
     axes : pair of matplotlib Axes, optional
     titles : pair of str, optional
     zoom : (u_min, u_max, v_min, v_max), optional
@@ -128,7 +203,7 @@ def show_cameras(images, *, marks=None, axes=None, titles=None, zoom=None):
         for i, (label, points) in enumerate((marks or {}).items()):
             point = points[k]
             if point is not None:
-                ax.plot(*point, marker="+", ms=14, mew=2, color=_RQT_COLOURS[i % 6], label=label)
+                ax.plot(*point, ls="none", label=label, **mark_style(i, _RQT_COLOURS[i % 6]))
         if zoom is not None:
             ax.set_xlim(zoom[0], zoom[1])
             ax.set_ylim(zoom[3], zoom[2])
@@ -176,7 +251,7 @@ def plot_joints(recording, joints=(2, 3, 4), axes=None, *, estimates=None):
     return axes
 
 
-def plot_xyz(t, series_by_axis, axes=None, *, unit="m"):
+def plot_xyz(t, series_by_axis, axes=None, *, unit="m", legend="inside"):
     """Three rqt-style plots, one per world axis x, y, z.
 
     Parameters
@@ -187,6 +262,8 @@ def plot_xyz(t, series_by_axis, axes=None, *, unit="m"):
     axes : three matplotlib Axes, optional
     unit : str
         Unit of the positions, for the y labels.
+    legend : {"inside", "outside"}
+        Where each axes' legend goes (see :func:`rqt_plot`).
 
     Returns
     -------
@@ -197,7 +274,7 @@ def plot_xyz(t, series_by_axis, axes=None, *, unit="m"):
     for k, (ax, axis) in enumerate(zip(axes, "xyz")):
         series = {topic(kind, axis): np.asarray(values)[:, k] for kind, values in
                   series_by_axis.items()}
-        rqt_plot(t, series, ax, ylabel=f"{axis} ({unit})")
+        rqt_plot(t, series, ax, ylabel=f"{axis} ({unit})", legend=legend)
         ax.label_outer()
     return list(axes)
 

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from ivrkit.plots.series import plot_joints
+from ivrkit.plots.series import HALO, place_legend, plot_joints
 from ivrkit.plots.vision import PART_COLOURS, _pixel_axes
 
 #: Colours that masks are drawn in, by the colour's name; others are drawn in grey.
@@ -115,9 +115,9 @@ def show_centres(image, centres, *, truth=None, colour="black", ax=None, margin=
     marker_colour = PART_COLOURS.get(colour, colour)
     for i, (label, uv) in enumerate(item for item in centres.items() if item[1] is not None):
         ax.plot(*uv, _MARKERS[i % len(_MARKERS)], ls="none", ms=9, mfc="none", mew=1.8,
-                mec=marker_colour if i == 0 else "black", label=label)
+                mec=marker_colour if i == 0 else "black", label=label, path_effects=list(HALO))
     if truth is not None:
-        ax.plot(*truth, "x", ms=9, mew=1.6, color="black", label="truth")
+        ax.plot(*truth, "x", ms=9, mew=1.6, color="black", label="truth", path_effects=list(HALO))
     ax.set_xlim(middle[0] - margin, middle[0] + margin)
     ax.set_ylim(middle[1] + margin, middle[1] - margin)
     ax.set_xlabel("u (px)")
@@ -191,8 +191,7 @@ def plot_joints_against_bar(recording, estimates, *, bar=0.15, axes=None, error_
             if panel is not None:
                 for moment in moments:
                     panel.axvline(moment, color="grey", ls=":", lw=1.2, zorder=1)
-                panel.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
-                             fontsize=8, framealpha=0.85)
+                place_legend(panel, "outside")
     if title:
         axes[0].set_title(title, fontsize=10)
     return axes

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from ivrkit import geometry
-from ivrkit.plots.series import CAMERA_TITLES, plot_joints, rqt_plot
+from ivrkit.plots.series import CAMERA_TITLES, HALO, plot_joints, rqt_plot
 
 #: Marker colours for the parts, in matplotlib's names.
 PART_COLOURS = {"yellow": "gold", "blue": "royalblue", "green": "limegreen", "red": "crimson",
@@ -34,7 +34,7 @@ def show_detections(images, found, *, truth=None, axes=None, zoom=None, titles=N
     images : pair of (H, W, 3) uint8 RGB
     found : pair of dict str -> (2,) float or None
         Per camera, part name (``"red"``, ``"target"``, ...) -> the pixel vision found; drawn as
-        an open circle in the part's colour.
+        an open circle in the part's colour, white-edged so that it shows on the part.
     truth : pair of dict str -> (2,) float, optional
         Per camera, the true projections; drawn as small black crosses.
     axes : pair of matplotlib Axes, optional
@@ -58,11 +58,12 @@ def show_detections(images, found, *, truth=None, axes=None, zoom=None, titles=N
         for part, uv in found[k].items():
             if uv is not None:
                 ax.plot(*uv, "o", ms=13, mfc="none", mew=1.8, color=PART_COLOURS.get(part, "k"),
-                        label=f"{part} found")
+                        label=f"{part} found", path_effects=list(HALO))
         if truth is not None:
             points = [uv for uv in truth[k].values() if uv is not None]
             if points:
-                ax.plot(*np.transpose(points), "x", ms=5, mew=1.2, color="black", label="truth")
+                ax.plot(*np.transpose(points), "x", ms=5, mew=1.2, color="black", label="truth",
+                        path_effects=list(HALO))
         if zoom is not None:
             ax.set_xlim(zoom[0], zoom[1])
             ax.set_ylim(zoom[3], zoom[2])
@@ -326,7 +327,8 @@ def plot_joint_estimates(recording, estimates, axes=None, *, joints=(2, 3, 4)):
     return plot_joints(recording, joints, axes, estimates=estimates)
 
 
-def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None):
+def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None,
+                legend="outside"):
     """rqt-style error series over time, with an optional ±bound band.
 
     Parameters
@@ -340,6 +342,9 @@ def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None):
     title : str, optional
     bound : float, optional
         Shade ``[-bound, bound]``, for example a target's tolerance.
+    legend : {"inside", "outside"}
+        Where the legend goes (see :func:`ivrkit.plots.rqt_plot`); by default right of the axes,
+        over no data.
 
     Returns
     -------
@@ -349,7 +354,7 @@ def plot_errors(t, errors, ax=None, *, ylabel="error", title=None, bound=None):
     >>> ax.get_ylabel()
     'error (rad)'
     """
-    ax = rqt_plot(t, errors, ax, ylabel=ylabel, title=title)
+    ax = rqt_plot(t, errors, ax, ylabel=ylabel, title=title, legend=legend)
     if bound is not None:
         ax.axhspan(-bound, bound, color="#c0e0c0", alpha=0.4, lw=0, zorder=0)
     ax.axhline(0, color="black", lw=0.6)
