@@ -72,8 +72,8 @@ path: `check_my_work("NN_name", path="NN_name.ipynb")`.
 ## Submit
 
 Save each notebook (File ▸ Save) and hand in the `.ipynb` files, named as they are or with your
-student id in front: `s1234567_03_angle_estimation.ipynb`. Don't rename functions or delete cells:
-the grader finds your answers by their cells.
+student id in front: `s1234567_03_angle_estimation.ipynb`. Add cells wherever you like, but don't
+rename functions or delete or move the given cells: the grader finds your answers by their cells.
 """
 
 

@@ -123,9 +123,11 @@ def hiding_q4(q2, q3, camera, *, steps=1001):
     return float(candidates[int(np.argmin(misalignment))])
 
 
-def singular_moments(signals, *, duration=30.0, within=0.05, step=0.01):
-    """When a motion brings joint 3 to the singularity: the times of its closest approaches to
-    q3 = +-pi/2, one per pass that comes within ``within`` of it.
+def singular_moments(signals, *, duration=30.0, within=0.05, step=0.01, joint=3,
+                     angle=np.pi / 2):
+    """When a motion brings a joint to a singular angle: the times of its closest approaches to
+    ``±angle`` (by default q3 = ±π/2, notebook 03's singularity), one per pass that comes
+    within ``within`` of it.
 
     Parameters
     ----------
@@ -134,27 +136,37 @@ def singular_moments(signals, *, duration=30.0, within=0.05, step=0.01):
     duration : float, seconds
         The motion runs from 0 to ``duration``.
     within : float, radians
-        How close to +-pi/2 a pass must come.
+        How close to ``±angle`` a pass must come.
     step : float, seconds
         How finely the motion is sampled.
+    joint : {1, 2, 3, 4}
+        Whose angle.
+    angle : float, radians
+        The angle, at or above 0: ``±angle`` are the same singularity (0 for a straight joint,
+        π for joint 1 at its limits).
 
     Returns
     -------
     (k,) float, seconds
-        In time order; empty if q3 never comes within ``within`` of +-pi/2.
+        In time order; empty if the joint never comes within ``within`` of ``±angle``.
 
     >>> from ivrkit.world import World
     >>> singular_moments(World.original().sinusoidal_joints).round(2)
     array([ 9., 27.])
+    >>> singular_moments(World.original().joint1_moving, joint=1, angle=np.pi).round(2)
+    array([ 7.5, 22.5])
     """
     duration = check_number("duration", duration, low=0, low_open=True)
+    if joint not in (1, 2, 3, 4):
+        raise ValueError(f"joint must be 1, 2, 3 or 4, got {joint!r}")
     t = np.arange(0.0, duration + step / 2, check_number("step", step, low=0, low_open=True))
-    q3 = np.asarray(signals(t), dtype=float)[:, 2]
-    gap = np.pi / 2 - np.abs(q3)
+    q = np.asarray(signals(t), dtype=float)[:, joint - 1]
+    gap = np.abs(np.abs(q) - check_number("angle", angle, low=0))
     near = gap <= check_number("within", within, low=0)
-    # A pass starts where q3 comes near, or crosses to the other side while near.
-    side = np.sign(q3)
-    starts = np.flatnonzero(near & ~np.r_[False, near[:-1] & (side[1:] == side[:-1])])
+    # A pass starts where the joint comes near, or (away from 0) crosses to the other side
+    # while near.
+    same_side = np.sign(q[1:]) == np.sign(q[:-1]) if angle > 0 else np.ones(len(q) - 1, bool)
+    starts = np.flatnonzero(near & ~np.r_[False, near[:-1] & same_side])
     ends = np.r_[starts[1:], len(t)]
     return np.array([t[a + np.argmin(np.where(near[a:b], gap[a:b], np.inf))]
                      for a, b in zip(starts, ends)])

@@ -51,3 +51,13 @@ def test_singular_moments_are_the_passes_through_q3_at_pi_over_2():
     assert singular_moments(short, within=0.2).size == 3
     with pytest.raises(ValueError, match="duration"):
         singular_moments(reaching, duration=0)
+
+
+def test_singular_moments_of_another_joint_and_angle():
+    # q1 = pi sin(2 pi t / 30) reaches +pi at 7.5 s and -pi at 22.5 s; q4 = 0.5 sin(2 pi t / 20)
+    # passes 0 every 10 s, once per pass (0 has no sides).
+    signals = JointSignals((np.pi, 0.3, 0.2, 0.5), (30, 10, 10, 20))
+    np.testing.assert_allclose(singular_moments(signals, joint=1, angle=np.pi), [7.5, 22.5])
+    np.testing.assert_allclose(singular_moments(signals, joint=4, angle=0.0), [0, 10, 20, 30])
+    with pytest.raises(ValueError, match="joint must be 1, 2, 3 or 4, got 5"):
+        singular_moments(signals, joint=5)
