@@ -251,7 +251,7 @@ def plot_joints(recording, joints=(2, 3, 4), axes=None, *, estimates=None):
     return axes
 
 
-def plot_xyz(t, series_by_axis, axes=None, *, unit="m", legend="inside"):
+def plot_xyz(t, series_by_axis, axes=None, *, unit="m", legend="inside", styles=None):
     """Three rqt-style plots, one per world axis x, y, z.
 
     Parameters
@@ -264,17 +264,25 @@ def plot_xyz(t, series_by_axis, axes=None, *, unit="m", legend="inside"):
         Unit of the positions, for the y labels.
     legend : {"inside", "outside"}
         Where each axes' legend goes (see :func:`rqt_plot`).
+    styles : dict str -> dict, optional
+        Legend kind -> extra line properties on every axis (e.g.
+        ``{"target_observed": {"ls": "none", "marker": "o"}}``: dots over the truth's line).
 
     Returns
     -------
     axes : list of three matplotlib Axes
+
+    >>> axes = plot_xyz(np.arange(3.0), {"target": np.zeros((3, 3))}, legend="outside")
+    >>> [ax.get_ylabel() for ax in axes]
+    ['x (m)', 'y (m)', 'z (m)']
     """
     if axes is None:
         _, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
     for k, (ax, axis) in enumerate(zip(axes, "xyz")):
         series = {topic(kind, axis): np.asarray(values)[:, k] for kind, values in
                   series_by_axis.items()}
-        rqt_plot(t, series, ax, ylabel=f"{axis} ({unit})", legend=legend)
+        props = {topic(kind, axis): style for kind, style in (styles or {}).items()}
+        rqt_plot(t, series, ax, ylabel=f"{axis} ({unit})", legend=legend, styles=props)
         ax.label_outer()
     return list(axes)
 

@@ -214,19 +214,25 @@ def _joint_and_error_axes(n):
 def _plot_joint_errors(ax, recording, estimates, joint, bar):
     """One joint's estimates minus its true angle (solid) and minus its command (thin), on
     ``ax``, with ± ``bar`` shaded."""
+    worst = 0.0
     for i, (label, values) in enumerate(estimates.items()):
         values = np.asarray(values)
         estimate = values[:, joint - (1 if values.shape[1] == 4 else 2)]
         name = "" if len(estimates) == 1 else f" ({label})"
         colour = _ESTIMATE_COLOURS[i % len(_ESTIMATE_COLOURS)]
-        ax.plot(recording.t, estimate - recording.joints[:, joint - 1], color=colour, lw=1.2,
-                label=f"estimate - true q{joint}{name}")
-        ax.plot(recording.t, estimate - recording.command[:, joint - 1], color=colour, lw=0.7,
-                ls="--", alpha=0.7, label=f"estimate - command{name}")
+        errors = (estimate - recording.joints[:, joint - 1],
+                  estimate - recording.command[:, joint - 1])
+        ax.plot(recording.t, errors[0], color=colour, lw=1.2, label=f"estimate - true q{joint}{name}")
+        ax.plot(recording.t, errors[1], color=colour, lw=0.7, ls="--", alpha=0.7,
+                label=f"estimate - command{name}")
+        if np.isfinite(errors).any():
+            worst = max(worst, float(np.nanmax(np.abs(errors))))
     ax.axhspan(-bar, bar, color="#c0e0c0", alpha=0.5, lw=0, zorder=0, label=f"± {bar:g} rad")
     ax.axhline(0, color="black", lw=0.6)
-    low, high = ax.get_ylim()
-    ax.set_ylim(min(low, -2 * bar), max(high, 2 * bar))
+    # Scaled to the errors, so that small ones show (the band then fills the panel), but never
+    # finer than a fifth of the bar.
+    limit = max(1.25 * worst, bar / 5)
+    ax.set_ylim(-limit, limit)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("error (rad)")
     ax.grid(True, color="#d0d0d0", lw=0.6)
