@@ -51,3 +51,36 @@ def test_four_joint_estimates_plot_q1_to_q4_from_their_own_columns():
     for k, ax in enumerate(axes):
         observed = [line for line in ax.lines if line.get_label() == f"/observed/joint{k + 1}"]
         assert len(observed) == 1 and np.allclose(observed[0].get_ydata(), estimates[:, k])
+
+
+def test_each_joint_has_an_error_panel_of_its_estimate_against_the_truth_and_the_command():
+    t = np.linspace(0.2, 6.0, 30)
+    command = np.zeros((30, 4))
+    command[:, 1:] = np.sin(t)[:, None]
+    truth = command - 0.004                                   # the motors' lag
+    recording = SimpleNamespace(t=t, command=command, joints=truth)
+    estimates = truth[:, 1:] + 0.002
+    axes = plots.plot_joints_against_bar(recording, {"yours": estimates}, moments=[3.0])
+    panel = axes[1].error_panel
+    against_truth, against_command = panel.lines[:2]
+    assert against_truth.get_label() == "estimate - true q3"
+    np.testing.assert_allclose(against_truth.get_ydata(), 0.002)
+    np.testing.assert_allclose(against_command.get_ydata(), -0.002)
+    assert panel.get_ylim() == (-0.03, 0.03)                  # a fifth of the bar: small errors show
+    assert any(np.allclose(line.get_xdata(), 3.0) for line in axes[1].lines + panel.lines[2:])
+    estimate = next(line for line in axes[1].lines if line.get_label() == "/observed/joint3")
+    assert estimate.get_marker() == "o"
+    for ax in (axes[1], panel):                                # legends right of the data
+        assert ax.get_legend().get_bbox_to_anchor().x0 > ax.get_window_extent().x1
+    without = plots.plot_joints_against_bar(recording, {"yours": estimates},
+                                            axes=plots.plot_joints(recording))
+    assert without[0].error_panel is None
+
+
+def test_marks_on_camera_images_differ_in_shape_and_keep_a_white_edge():
+    image = np.full((20, 20, 3), (255, 0, 0), np.uint8)      # all red, like the red sphere
+    axes = plots.show_cameras([image, image], marks={"FK": [(10.0, 10.0)] * 2,
+                                                     "vision": [(10.0, 10.0), None]})
+    fk, vision = axes[0].lines
+    assert fk.get_marker() != vision.get_marker() and len(axes[1].lines) == 1
+    assert all(line.get_path_effects() for line in (fk, vision))
