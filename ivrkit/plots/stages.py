@@ -212,7 +212,7 @@ def _joint_and_error_axes(n):
 
 
 def _plot_joint_errors(ax, recording, estimates, joint, bar):
-    """One joint's estimates minus its true angle (solid) and minus its command (thin), on
+    """One joint's estimates minus its true angle (solid) and minus its command (dashed), on
     ``ax``, with ± ``bar`` shaded."""
     worst = 0.0
     for i, (label, values) in enumerate(estimates.items()):
