@@ -1,6 +1,7 @@
 """Hard arm poses for the tests of notebooks 02, 03 and 09: the sphere centres of given joint
-angles, the joint angles that hide the red sphere behind the green one in a camera, and which
-spheres a render shows clear.
+angles, the joint angles that hide the red sphere behind the green one in a camera, when a motion
+passes the q3 = +-pi/2 singularity (:func:`singular_moments`), and which spheres a render shows
+clear.
 
 The tests draw their own seeded random poses and judge a student's function against the
 simulator's truth. Random joint angles rarely hide a sphere wholly, so :func:`hiding_q4` finds
@@ -120,6 +121,55 @@ def hiding_q4(q2, q3, camera, *, steps=1001):
         ray = (green - position) / np.linalg.norm(green - position)
         misalignment.append(np.arccos(np.clip(ray @ (red - green) / geometry.LINK_LENGTHS[2], -1, 1)))
     return float(candidates[int(np.argmin(misalignment))])
+
+
+def singular_moments(signals, *, duration=30.0, within=0.05, step=0.01, joint=3,
+                     angle=np.pi / 2):
+    """When a motion brings a joint to a singular angle: the times of its closest approaches to
+    ``±angle`` (by default q3 = ±π/2, notebook 03's singularity), one per pass that comes
+    within ``within`` of it.
+
+    Parameters
+    ----------
+    signals : callable
+        Joint targets of time, ``(n,) -> (n, 4)`` radians (``world.sinusoidal_joints``).
+    duration : float, seconds
+        The motion runs from 0 to ``duration``.
+    within : float, radians
+        How close to ``±angle`` a pass must come.
+    step : float, seconds
+        How finely the motion is sampled.
+    joint : {1, 2, 3, 4}
+        Whose angle.
+    angle : float, radians
+        The angle, at or above 0: ``±angle`` are the same singularity (0 for a straight joint,
+        π for joint 1 at its limits).
+
+    Returns
+    -------
+    (k,) float, seconds
+        In time order; empty if the joint never comes within ``within`` of ``±angle``.
+
+    >>> from ivrkit.world import World
+    >>> singular_moments(World.original().sinusoidal_joints).round(2)
+    array([ 9., 27.])
+    >>> singular_moments(World.original().joint1_moving, joint=1, angle=np.pi).round(2)
+    array([ 7.5, 22.5])
+    """
+    duration = check_number("duration", duration, low=0, low_open=True)
+    if joint not in (1, 2, 3, 4):
+        raise ValueError(f"joint must be 1, 2, 3 or 4, got {joint!r}")
+    t = np.arange(0.0, duration + step / 2, check_number("step", step, low=0, low_open=True))
+    q = np.asarray(signals(t), dtype=float)[:, joint - 1]
+    gap = np.abs(np.abs(q) - check_number("angle", angle, low=0))
+    near = gap <= check_number("within", within, low=0)
+    # A pass starts where the joint comes near, or (away from 0) crosses to the other side
+    # while near.
+    same_side = np.sign(q[1:]) == np.sign(q[:-1]) if angle > 0 else np.ones(len(q) - 1, bool)
+    starts = np.flatnonzero(near & ~np.r_[False, near[:-1] & same_side])
+    ends = np.r_[starts[1:], len(t)]
+    return np.array([t[a + np.argmin(np.where(near[a:b], gap[a:b], np.inf))]
+                     for a, b in zip(starts, ends)])
 
 
 @dataclass(frozen=True)
