@@ -30,6 +30,7 @@ that every stage of the pipeline works in the same student's world.
 
 import ast
 import functools
+import types
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -167,8 +168,35 @@ def student_stage(notebook, name, *, reference, folder=None, world=None, uses=No
     function, why = _load(str(path.resolve()), stat.st_mtime_ns, stat.st_size, name, world)
     if function is None:
         return Stage(reference, name, False, why)
-    function.__globals__.update(uses or {})
-    return Stage(function, name, True, why)
+    return Stage(_rebound(function, name, uses or {}), name, True, why)
+
+
+def _rebound(function, name, uses):
+    """``function`` (the notebook's ``name``) with a namespace of its own: a copy of the cached
+    notebook's, in which every function the notebook defined is rebound to the copy, and
+    ``uses`` is bound.
+
+    The notebook's cells run once (:func:`_load` caches them); each load then gets its own
+    globals, so that one notebook's ``uses`` never reach another's stage.
+
+    >>> namespace = {"x": 1}
+    >>> exec("def f():\\n    return g()\\ndef g():\\n    return x", namespace)
+    >>> mine = _rebound(namespace["f"], "f", {"x": 2})
+    >>> mine(), namespace["f"]()
+    (2, 1)
+    """
+    cached = function.__globals__
+    namespace = dict(cached)
+    for key, value in cached.items():
+        if isinstance(value, types.FunctionType) and value.__globals__ is cached:
+            copy = types.FunctionType(value.__code__, namespace, value.__name__,
+                                      value.__defaults__, value.__closure__)
+            copy.__kwdefaults__ = value.__kwdefaults__
+            copy.__dict__.update(value.__dict__)
+            copy.__qualname__, copy.__doc__ = value.__qualname__, value.__doc__
+            namespace[key] = copy
+    namespace.update(uses)
+    return namespace[name]
 
 
 @functools.lru_cache(maxsize=32)

@@ -94,3 +94,22 @@ def test_the_solution_of_02_locates_the_spheres_for_notebook_03():
 def test_a_reference_must_be_callable(tmp_path):
     with pytest.raises(TypeError, match="reference must be callable, got int"):
         student_stage("02_demo", "stage", reference=3, folder=tmp_path)
+
+
+def test_two_loads_with_different_uses_do_not_interfere(tmp_path):
+    """Each load gets a namespace of its own: a later load's ``uses`` never reach an earlier
+    stage, and the cached notebook keeps none of them."""
+    _notebook(tmp_path / "04_demo.ipynb", [
+        ("solution", "def helper(x):\n    return closest_point(x)\n\n"
+                     "def stage(x):\n    return helper(x) + 1"),
+    ])
+    first = student_stage("04_demo", "stage", reference=reference, folder=tmp_path,
+                          uses={"closest_point": lambda x: 10 * x})
+    second = student_stage("04_demo", "stage", reference=reference, folder=tmp_path,
+                           uses={"closest_point": lambda x: -x})
+    assert (first(2), second(2)) == (21, -1)
+    bare = student_stage("04_demo", "stage", reference=reference, folder=tmp_path)
+    assert bare.mine
+    with pytest.raises(NameError, match="closest_point"):
+        bare(2)
+    assert first(3) == 31, "a later load changed an earlier stage"
