@@ -308,9 +308,11 @@ def student_requirements(requirements, wheel):
     """The repository's requirements with ivrkit installed from ``wheel`` (a relative path),
     less :data:`INSTRUCTORS_ONLY` (with the comment lines just above each).
 
-    >>> text = "numpy==2.4.6\\n-e .\\n# grading's similarity report\\ncopydetect==0.5.0\\n"
+    >>> text = ("numpy==2.4.6\\n# ivrkit itself (editable)\\n-e .\\n"
+    ...         "# grading's similarity report\\ncopydetect==0.5.0\\n")
     >>> print(student_requirements(text, "wheels/ivrkit-0.1.0-py3-none-any.whl"))
     numpy==2.4.6
+    # ivrkit itself, from the kit's wheel
     ./wheels/ivrkit-0.1.0-py3-none-any.whl
     <BLANKLINE>
     """
@@ -318,6 +320,8 @@ def student_requirements(requirements, wheel):
     for line in requirements.splitlines():
         if re.fullmatch(r"\s*-e\s+\.\s*", line):
             line = f"./{wheel}"
+        if line.lstrip().startswith("#"):
+            line = _kit_wording(line)
         name = re.match(r"\s*([A-Za-z0-9_.-]+)", line)
         if name and name.group(1).lower() in INSTRUCTORS_ONLY:
             while lines and lines[-1].lstrip().startswith("#"):
@@ -325,6 +329,27 @@ def student_requirements(requirements, wheel):
             continue
         lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+#: What the repository's requirements say that the kit does not have, and what the kit's say
+#: instead: the kit installs ivrkit from its wheel, and its README
+#: has no Platforms table (the repository's docs/students.md does).
+KIT_WORDING = ((r"\s*\(editable\)", ", from the kit's wheel"),
+               (r"the README's Platforms table says where each is tested",
+                "`python -m ivrkit doctor` checks yours"))
+
+
+def _kit_wording(comment):
+    """A comment line of the repository's requirements as the kit's say it (:data:`KIT_WORDING`).
+
+    >>> _kit_wording("# ivrkit itself (editable); its requires-python turns away others.")
+    "# ivrkit itself, from the kit's wheel; its requires-python turns away others."
+    >>> _kit_wording("# (the README's Platforms table says where each is tested).")
+    '# (`python -m ivrkit doctor` checks yours).'
+    """
+    for pattern, replacement in KIT_WORDING:
+        comment = re.sub(pattern, replacement, comment)
+    return comment
 
 
 def write_student_notebooks(notebooks, folder, student_ids):

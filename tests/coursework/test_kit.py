@@ -111,6 +111,21 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     assert found == [], f"{len(found)} solution or hidden-test lines in the kit: {found[:20]}"
 
 
+def test_the_kits_files_mention_only_what_the_kit_has(kit):
+    """The kit's README and requirements speak of the kit: ivrkit from its wheel (not
+    "editable"), no README table or section the kit's README lacks, no file it does not hold."""
+    readme = (kit / "README.md").read_text()
+    headings = {line.lstrip("#").strip().lower() for line in readme.splitlines()
+                if line.startswith("#")}
+    for name in ("README.md", "environment.txt", "binder/requirements.txt", "binder/postBuild"):
+        text = (kit / name).read_text()
+        assert "editable" not in text.lower() and "-e ." not in text.splitlines(), name
+        for part in re.findall(r"README's (\w+)", text):
+            assert part.lower() in headings, f"{name} refers to the README's {part}: {headings}"
+        for path in re.findall(r"(?<![\w/.])((?:docs|notebooks|wheels|binder)/[\w./-]*\w)", text):
+            assert (kit / path.split("#")[0]).exists(), f"{name} names {path}, not in the kit"
+
+
 def test_an_existing_kit_is_never_overwritten(kit, capsys):
     assert main(["release", str(SOLUTIONS), str(kit / "notebooks"), "--student-kit",
                  str(kit)]) == 1
