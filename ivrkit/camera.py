@@ -1,19 +1,17 @@
-"""The pinhole camera: where a world point lands in the image, and which ray a pixel sees.
+"""The cameras: where the simulator draws a world point, and which ray a pixel sees.
 
 Pixel convention (everywhere in ivrkit): ``uv`` with u to the right and v down, pixel centres at
 integer coordinates, so the top-left pixel's centre is (0, 0) and the image centre of an 800 px
 image is (399.5, 399.5). The camera frame has x to the right, y down and z forward (into the
-scene). A world point :math:`P` seen by a camera at :math:`C` with rotation :math:`R` (rows: right,
-down, forward) projects to
+scene); :attr:`Camera.rotation`'s rows are those directions in the world frame, and
+:attr:`Camera.focal_length` and :attr:`Camera.principal_point` are in pixels.
 
-.. math::
-
-    \\begin{pmatrix} x \\\\ y \\\\ z \\end{pmatrix} = R\\,(P - C), \\qquad
-    u = c_u + f\\,\\frac{x}{z}, \\qquad v = c_v + f\\,\\frac{y}{z},
-
-with the focal length :math:`f = \\tfrac{H/2}{\\tan(\\mathrm{fov}/2)}` pixels and the principal
-point :math:`(c_u, c_v) = (\\tfrac{W-1}{2}, \\tfrac{H-1}{2})`. The same numbers build the OpenGL
-matrices that the renderer uses, so projection and rendering agree.
+:meth:`Camera.project` is the simulator's own projection, the one pybullet's renderer applies to
+every vertex it draws: the OpenGL view matrix (:meth:`Camera.gl_view_matrix`) and perspective
+matrix (:meth:`Camera.gl_projection_matrix`) take a point in homogeneous coordinates to clip
+coordinates, the perspective division to normalised device coordinates (NDC, -1..1 across the
+image), and the viewport to pixels, rows counted from the top. :meth:`Camera.ray` inverts the
+same matrices. So projection and rendering agree: the same matrices draw the images.
 
 >>> import numpy as np
 >>> from ivrkit import Camera
@@ -21,7 +19,7 @@ matrices that the renderer uses, so projection and rendering agree.
 >>> cam.project([0, 0, 5.5])
 array([399.5, 399.5])
 >>> origin, direction = cam.ray([399.5, 399.5])
->>> direction
+>>> direction.round(12) + 0.0   # straight back along -x
 array([-1.,  0.,  0.])
 """
 
@@ -62,6 +60,8 @@ class Camera:
     height: int = 800
     fov: float = 80.0
     rotation: np.ndarray = field(init=False, repr=False, compare=False)
+    _view: np.ndarray = field(init=False, repr=False, compare=False)
+    _to_clip: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         position = check_array("position", self.position, (3,))
@@ -84,6 +84,10 @@ class Camera:
         for name, value in (("position", position), ("look_at", look_at), ("up", up)):
             object.__setattr__(self, name, tuple(float(x) for x in value))
         object.__setattr__(self, "rotation", rotation)
+        # The renderer's matrices, once: world -> eye, and world -> clip coordinates.
+        view = _matrix(self.gl_view_matrix())
+        object.__setattr__(self, "_view", view)
+        object.__setattr__(self, "_to_clip", _matrix(self.gl_projection_matrix()) @ view)
 
     @property
     def focal_length(self):
@@ -103,16 +107,18 @@ class Camera:
         return np.array([[f, 0, cu], [0, f, cv], [0, 0, 1.0]])
 
     def to_camera(self, points):
-        """World points ``(n, 3)`` (or ``(3,)``) in the camera frame (x right, y down, z forward).
+        """World points ``(n, 3)`` (or ``(3,)``) in the camera frame (x right, y down, z forward):
+        the view matrix's eye coordinates (x right, y up, z backward) with y and z turned round.
 
         >>> Camera().to_camera([0, 0, 5.5])
         array([ 0.,  0., 18.])
         """
         points = np.asarray(points, dtype=float)
-        return (points - np.asarray(self.position)) @ self.rotation.T
+        eye = points @ self._view[:3, :3].T + self._view[:3, 3]
+        return eye @ _EYE_TO_CAMERA
 
     def project(self, points):
-        """Project world points to pixels.
+        """Project world points to pixels, as the simulator's renderer draws them.
 
         Parameters
         ----------
@@ -134,10 +140,14 @@ class Camera:
                [399.5 , 373.02]])
         """
         points, single = check_points("points", points)
-        xyz = self.to_camera(points)
+        clip = points @ self._to_clip[:, :3].T + self._to_clip[:, 3]   # (P V) [point, 1]
+        w = clip[:, 3]
         with np.errstate(divide="ignore", invalid="ignore"):
-            uv = self.focal_length * xyz[:, :2] / xyz[:, 2:] + self.principal_point
-        uv[xyz[:, 2] <= 0] = np.nan
+            ndc = clip[:, :2] / w[:, None]
+        # The viewport: NDC -1..1 spans the image's pixel corners; rows are counted from the top.
+        uv = np.column_stack([(ndc[:, 0] + 1) * self.width / 2,
+                              self.height - 1 - (ndc[:, 1] + 1) * self.height / 2])
+        uv[~(w > 0)] = np.nan
         return uv[0] if single else uv
 
     def ray(self, uv):
@@ -165,9 +175,12 @@ class Camera:
         True
         """
         uv, single = check_points("uv", uv, dim=2)
-        rays = np.column_stack([(uv - self.principal_point) / self.focal_length,
-                                np.ones(len(uv))])
-        directions = rays @ self.rotation
+        # The viewport and the perspective division undone: the pixel's point on the near plane.
+        ndc = np.column_stack([2 * uv[:, 0] / self.width - 1,
+                               2 * (self.height - 1 - uv[:, 1]) / self.height - 1,
+                               -np.ones(len(uv)), np.ones(len(uv))])
+        near = ndc @ np.linalg.inv(self._to_clip).T
+        directions = near[:, :3] / near[:, 3:] - np.asarray(self.position)
         directions /= np.linalg.norm(directions, axis=1, keepdims=True)
         origins = np.broadcast_to(np.asarray(self.position), directions.shape).copy()
         return (origins[0], directions[0]) if single else (origins, directions)
@@ -197,6 +210,16 @@ class Camera:
             [0, 0, -1, 0],
         ])
         return projection.T.reshape(-1).tolist()
+
+
+#: Eye coordinates (OpenGL: x right, y up, z backward) to the camera frame (x right, y down,
+#: z forward).
+_EYE_TO_CAMERA = np.diag([1.0, -1.0, -1.0])
+
+
+def _matrix(column_major):
+    """The ``(4, 4)`` matrix of 16 floats in OpenGL's column-major order."""
+    return np.asarray(column_major, dtype=float).reshape(4, 4).T
 
 
 def default_cameras(image_size=800):

@@ -1,4 +1,4 @@
-"""The pinhole camera: projection, rays, and agreement with pybullet's renderer."""
+"""The cameras: the simulator's projection, rays, and agreement with pybullet's renderer."""
 
 import numpy as np
 import pytest
@@ -48,6 +48,23 @@ def test_two_rays_triangulate_the_point(rng):
         s, u = np.linalg.solve(a, [(o2 - o1) @ d1, (o2 - o1) @ d2])
         midpoint = (o1 + s * d1 + o2 + u * d2) / 2
         np.testing.assert_allclose(midpoint, point, atol=1e-9)
+
+
+def test_the_simulators_projection_is_the_pinhole_of_the_cameras_frame(rng):
+    """``project`` (the renderer's matrices, NDC, viewport) lands where the pinhole model of the
+    camera's frame says, within 1e-6 px, for cameras anywhere, of any size and field of view."""
+    for _ in range(20):
+        direction = rng.normal(size=3) * [1, 1, 0.3]
+        cam = Camera(position=direction / np.linalg.norm(direction) * rng.uniform(5, 20),
+                     look_at=rng.uniform(-3, 3, size=3), width=int(rng.integers(64, 1200)),
+                     height=int(rng.integers(64, 1200)), fov=rng.uniform(20, 120))
+        points = rng.uniform(-8, 10, size=(100, 3))
+        xyz = (points - cam.position) @ cam.rotation.T
+        front = xyz[:, 2] > 0
+        pinhole = cam.principal_point + cam.focal_length * xyz[front, :2] / xyz[front, 2:]
+        np.testing.assert_allclose(cam.project(points[front]), pinhole, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(cam.to_camera(points), xyz, rtol=0, atol=1e-9)
+        assert np.isnan(cam.project(points[~front])).all()
 
 
 def test_points_behind_the_camera_project_to_nan():
