@@ -30,9 +30,14 @@ from ivrkit.coursework.cells import cell_role, full_source
 
 
 def listed_answers(cell):
-    """The kit functions a solution cell's metadata lists as its exercise's answer."""
-    listed = cell.get("metadata", {}).get("ivrkit", {}).get("kit_answers", [])
-    return [name for name in listed if isinstance(name, str)] if isinstance(listed, list) else []
+    """The kit functions a solution cell's metadata lists as its exercise's answer: its
+    ``kit_answers``, then its ``simulator_answers`` (the simulator's own way to the result)."""
+    names = []
+    for key in ("kit_answers", "simulator_answers"):
+        listed = cell.get("metadata", {}).get("ivrkit", {}).get(key, [])
+        if isinstance(listed, list):
+            names += [name for name in listed if isinstance(name, str)]
+    return names
 
 
 def resolve_name(dotted):

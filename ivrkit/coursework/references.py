@@ -6,13 +6,18 @@ implementation of the same stage stands in. The stand-in must take what the stud
 takes and return what it returns; where the kit's public function differs (it returns more, or
 takes its arguments differently), the adapter lives here, not in a notebook.
 
+- :func:`fit_signal` — notebook 01's ``fit_signal``: a joint's amplitude and period from its
+  recorded angles, by least squares over a search of the period;
+- :func:`project_point` — notebook 01's ``project_point``: the pinhole model in the camera's
+  frame (the kit's :meth:`ivrkit.Camera.project` is the renderer's matrices instead);
 - :func:`closest_point` — notebook 02's ``closest_point``: the midpoint of two rays' closest
   approach, as :func:`ivrkit.vision.intersect_rays` computes it (without the gap);
 - :func:`template_response` — notebook 04's ``template_response``: a template's correlation
   coefficient centred on every pixel of a mask, over the known pixels only (the score
   :func:`ivrkit.vision.match_templates` uses inside).
 
-These are the kit's answers to those exercises: a student's graded function that calls them
+These are the instructors' answers to those exercises (the student kit does not hold this
+module): a student's graded function that calls them
 earns nothing. The notebooks' tests put them in place of the student's earlier functions, so
 that each exercise is judged on its own.
 
@@ -26,6 +31,80 @@ import numpy as np
 
 from ivrkit.checks import check_array
 from ivrkit.vision import intersect_rays
+
+#: The periods :func:`fit_signal` searches, s (notebook 01 tells the students 5-100 s).
+SIGNAL_PERIODS = (5.0, 100.0)
+
+
+def fit_signal(t, q):
+    """A joint's amplitude and period from its angles over time (notebook 01's exercise).
+
+    The model is :math:`q(t) = a \\sin(2\\pi t / T)`. For a period :math:`T` the best
+    amplitude is linear least squares, :math:`a = \\frac{s \\cdot q}{s \\cdot s}` with
+    :math:`s = \\sin(2\\pi t / T)`; the period is the one whose best fit leaves the smallest
+    squared residual, searched on a grid of frequencies over :data:`SIGNAL_PERIODS`, then on
+    finer grids around the best.
+
+    Parameters
+    ----------
+    t : (n,) float, seconds
+    q : (n,) float, radians
+
+    Returns
+    -------
+    amplitude : float, radians
+        Signed: negative where the joint starts by turning the negative way.
+    period : float, seconds
+
+    Raises
+    ------
+    ValueError
+        If ``t`` and ``q`` are not finite (n,) arrays of the same length, n >= 3.
+
+    >>> t = np.linspace(0, 30, 301)
+    >>> amplitude, period = fit_signal(t, -1.2 * np.sin(2 * np.pi * t / 17.0))
+    >>> round(amplitude, 6), round(period, 6)
+    (-1.2, 17.0)
+    """
+    t = check_array("t", t, (None,))
+    q = check_array("q", q, t.shape)
+    if len(t) < 3:
+        raise ValueError(f"t must hold at least 3 times, got {len(t)}")
+    low, high = 1 / SIGNAL_PERIODS[1], 1 / SIGNAL_PERIODS[0]
+    frequencies = np.linspace(low, high, 4000)
+    for _ in range(4):
+        basis = np.sin(2 * np.pi * frequencies[:, None] * t)           # (m, n)
+        amplitudes = basis @ q / np.maximum(np.sum(basis ** 2, axis=1), 1e-300)
+        residuals = np.sum((q - amplitudes[:, None] * basis) ** 2, axis=1)
+        best = int(np.argmin(residuals))
+        frequency, amplitude = frequencies[best], amplitudes[best]
+        step = frequencies[1] - frequencies[0]
+        frequencies = np.linspace(max(frequency - step, low), min(frequency + step, high), 201)
+    return float(amplitude), float(1 / frequency)
+
+
+def project_point(camera, point):
+    """The pixel where a world point lands in a camera's image (notebook 01's exercise).
+
+    The point in the camera's frame, :math:`(x, y, z) = R\\,(P - C)` with :math:`R`'s rows the
+    camera's right, down and forward; then similar triangles,
+    :math:`(u, v) = (c_u, c_v) + f\\,(x / z,\\ y / z)`.
+
+    Parameters
+    ----------
+    camera : ivrkit.Camera
+    point : (3,) float, metres, world frame
+
+    Returns
+    -------
+    (2,) float, pixels
+
+    >>> from ivrkit import Camera
+    >>> project_point(Camera(), [0, 1, 5.5]).round(2)
+    array([425.98, 399.5 ])
+    """
+    x, y, z = camera.rotation @ (check_array("point", point, (3,)) - np.asarray(camera.position))
+    return np.asarray(camera.principal_point) + camera.focal_length * np.array([x / z, y / z])
 
 
 def closest_point(origin1, direction1, origin2, direction2):

@@ -104,6 +104,28 @@ def kit_answers(cell):
     return list(listed)
 
 
+def refused_answers(cell):
+    """Return every function a solution cell's exercise must not call: its :func:`kit_answers`,
+    then its ``metadata["ivrkit"]["simulator_answers"]``.
+
+    The simulator's answers are the student kit's own ways to the exercise's result, which the
+    kit needs to set the work (01's ``Camera.project``, the renderer's projection, for
+    ``project_point``); they are refused like the reference's answers, but are not answers the
+    kit holds of the exercise's method.
+
+    >>> import nbformat
+    >>> cell = nbformat.v4.new_code_cell("def f(): pass")
+    >>> cell.metadata["ivrkit"] = {"kit_answers": ["a.f"], "simulator_answers": ["b.g"]}
+    >>> refused_answers(cell)
+    ['a.f', 'b.g']
+    """
+    listed = cell.get("metadata", {}).get("ivrkit", {}).get("simulator_answers", [])
+    if not isinstance(listed, list) or not all(isinstance(n, str) and n for n in listed):
+        raise ValueError(f"metadata ivrkit.simulator_answers must be a list of dotted names, "
+                         f"got {listed!r}")
+    return kit_answers(cell) + list(listed)
+
+
 def _classify(submission, solution_roles, instructor_sources):
     """Map the submission's code cells: grade_id -> [sources]; anchor -> [extra sources]."""
     answers, extras, anchor = {}, {}, None
@@ -181,7 +203,7 @@ def assemble(solution, submission, notebook_name="notebook", *, world=None):
         if role == "solution":
             names = bound_names(coursework.full_source(cell.source, where))
             student_names |= names
-            listed = kit_answers(cell)
+            listed = refused_answers(cell)
             if listed:
                 answers_of.update({name: (gid, listed) for name in names})
             add_student(gid, answers.get(gid, [student_cell.source]), label)

@@ -192,14 +192,6 @@ def test_each_student_gets_a_kit_of_their_own_with_nothing_of_the_others(class_k
 
 # -- the kit installed as a student installs it ----------------------------------------------------
 
-#: Kit answers the kit cannot leave out, because they are what sets the work itself: notebook
-#: 01's exercises are the world's own joint signals and the cameras' projection, which the
-#: simulator needs to move the arm and the world's drawing to keep targets in view.
-SETS_THE_WORK = {"ivrkit.trajectories.sinusoidal_joints", "ivrkit.trajectories.sinusoids",
-                 "ivrkit.world.JointSignals.__call__", "ivrkit.camera.Camera.project",
-                 "ivrkit.camera.Camera.to_camera"}
-
-
 def every_kit_answer():
     """``{dotted name: notebook}`` of every name in a solution cell's ``kit_answers``."""
     from ivrkit.grading.plan import kit_answers
@@ -209,6 +201,14 @@ def every_kit_answer():
         for cell in nbformat.read(path, as_version=4).cells:
             names |= {name: path.stem for name in kit_answers(cell)}
     return names
+
+
+def count_exercises():
+    """How many solution cells list kit answers: the exercises the probe covers."""
+    from ivrkit.grading.plan import kit_answers
+
+    return sum(1 for path in sorted(SOLUTIONS.glob("*.ipynb"))
+               for cell in nbformat.read(path, as_version=4).cells if kit_answers(cell))
 
 
 @pytest.fixture(scope="module")
@@ -250,9 +250,8 @@ def test_no_kit_answer_resolves_in_the_kit(kit_python):
         "import json\nfrom ivrkit.coursework.answers import resolve_name\n"
         f"names = {sorted(names)!r}\n"
         "print(json.dumps([n for n in names if resolve_name(n) is not None]))\n")))
-    assert set(found) - SETS_THE_WORK == set(), f"kit answers importable in the kit: {found}"
-    exercises = {names[name] for name in found}
-    assert exercises <= {"01_sinusoidal_motion"}, exercises
+    assert found == [], f"kit answers importable in the kit: {found}"
+    assert count_exercises() == 26, "the probe covers every graded function of 01-09"
 
 
 def test_the_kit_imports_no_module_of_the_instructors_side(kit_python):

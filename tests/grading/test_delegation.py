@@ -2,7 +2,8 @@
 disguise, scores 0 on that exercise, in every real notebook; the honest solution scores full marks.
 
 For each solution notebook, one submission a route replaces every graded function whose exercise
-lists kit answers (``metadata.ivrkit.kit_answers``) by a forwarder to one of them:
+lists kit answers (``metadata.ivrkit.kit_answers``, and the simulator's own answers,
+``simulator_answers``, which the grader refuses alike) by a forwarder to one of them:
 
 - ``first``: the first listed answer, reached through ``importlib`` and ``getattr`` on strings
   built at run time (so no pattern in the source names it);
@@ -29,7 +30,7 @@ import pytest
 
 from ivrkit import coursework, grading
 from ivrkit.coursework.answers import resolve_name
-from ivrkit.grading.plan import kit_answers
+from ivrkit.grading.plan import refused_answers as kit_answers
 
 ROOT = Path(__file__).resolve().parents[2]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))

@@ -174,6 +174,6 @@ def test_scores_are_the_graders(uploads, case, full, proc):
 def test_hidden_tests_wait_for_publishing(uploads):
     data, _ = uploads[0]["released", "sandbox"]
     visibility = {t["name"].split(": ")[1]: t["visibility"] for t in data["tests"]}
-    assert visibility == {"test_joint_commands": "after_published",
+    assert visibility == {"test_fit_signal": "after_published",
                           "test_project_point": "after_published"}, visibility
     assert data["stdout_visibility"] == "hidden"
