@@ -111,6 +111,40 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     assert found == [], f"{len(found)} solution or hidden-test lines in the kit: {found[:20]}"
 
 
+def test_no_model_solution_stands_for_most_of_its_length_in_the_wheel(kit):
+    """Issue 21's bar, with the grader's own fingerprints (copydetect's winnowing, names and
+    literals normalised, :data:`ivrkit.grading.similarity.NOISE` tokens a k-gram): no solution
+    cell's own code (less what the released notebook gives) has half of it in one file of the
+    wheel."""
+    import io
+
+    copydetect = pytest.importorskip("copydetect")
+    from ivrkit.grading.similarity import NOISE
+
+    (wheel,) = (kit / "wheels").glob("*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        files = {name: copydetect.CodeFingerprint(name, NOISE, 1, fp=io.StringIO(
+            archive.read(name).decode())) for name in archive.namelist() if name.endswith(".py")}
+    shares, covered = {}, set()
+    for path in sorted(SOLUTIONS.glob("*.ipynb")):
+        solution = nbformat.read(path, as_version=4)
+        given = {line.strip() for cell in coursework.release_notebook(solution, path.name).cells
+                 if cell.cell_type == "code" for line in cell.source.splitlines()}
+        for cell in solution.cells:
+            if cell.cell_type != "code" or coursework.cell_role(cell) != "solution":
+                continue
+            own = "\n".join(line for line in coursework.full_source(cell.source).splitlines()
+                            if line.strip() not in given)
+            mine = copydetect.CodeFingerprint("solution.py", NOISE, 1, fp=io.StringIO(own))
+            share, name = max((copydetect.compare_files(mine, theirs)[1][0], name)
+                              for name, theirs in files.items())
+            shares[path.stem, coursework.grade_id(cell)] = (round(float(share), 2), name)
+            covered.add(path.stem)
+    assert len(covered) == 9 and ("01_sinusoidal_motion", "fit_signal") in shares, sorted(shares)
+    most = {key: value for key, value in shares.items() if value[0] >= 0.5}
+    assert most == {}, f"model solutions standing for most of their length in the wheel: {most}"
+
+
 def test_the_kits_files_mention_only_what_the_kit_has(kit):
     """The kit's README and requirements speak of the kit: ivrkit from its wheel (not
     "editable"), no README table or section the kit's README lacks, no file it does not hold."""
