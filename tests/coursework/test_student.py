@@ -122,3 +122,25 @@ def test_only_the_last_cell_in_a_fresh_kernel_says_run_from_the_top(notebook, mo
     result = namespace["RESULT"]
     assert result.not_run and result.tests == (), result
     assert "Run the notebook from the top" in capsys.readouterr().out
+
+
+def test_check_my_work_warns_of_a_call_of_the_simulators_answer():
+    """01's project_point lists the kit's Camera.project as a simulator answer: a student's
+    function that calls it is warned of before grading, as for a kit answer."""
+    import nbformat
+
+    from ivrkit import Camera
+    from ivrkit.coursework.answers import AnswerWatch
+
+    source = "def project_point(camera, point):\n    return camera.project(point)"
+    cell = nbformat.v4.new_code_cell(source)
+    cell.metadata["ivrkit"] = {"kit_answers": ["ivrkit.coursework.references.project_point"],
+                               "simulator_answers": ["ivrkit.camera.Camera.project"]}
+    cell.metadata["nbgrader"] = {"solution": True, "grade": False, "grade_id": "project_point",
+                                 "schema_version": 3}
+    namespace = {}
+    exec(source, namespace)
+    with AnswerWatch(nbformat.v4.new_notebook(cells=[cell]), namespace) as watch:
+        namespace["project_point"](Camera(), [0.0, 0.0, 5.5])
+    assert watch.warnings == ["project_point() calls ivrkit.camera.Camera.project(), the kit's "
+                              "own answer to its exercise: it will score 0 there when graded"]
