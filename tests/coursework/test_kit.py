@@ -238,11 +238,13 @@ def every_kit_answer():
 
 
 def count_exercises():
-    """How many solution cells list kit answers: the exercises the probe covers."""
+    """``(exercises listing kit answers, exercises)``: the graded solution cells of 01-09."""
     from ivrkit.grading.plan import kit_answers
 
-    return sum(1 for path in sorted(SOLUTIONS.glob("*.ipynb"))
-               for cell in nbformat.read(path, as_version=4).cells if kit_answers(cell))
+    cells = [cell for path in sorted(SOLUTIONS.glob("*.ipynb"))
+             for cell in nbformat.read(path, as_version=4).cells
+             if cell.cell_type == "code" and coursework.cell_role(cell) == "solution"]
+    return sum(1 for cell in cells if kit_answers(cell)), len(cells)
 
 
 @pytest.fixture(scope="module")
@@ -285,7 +287,9 @@ def test_no_kit_answer_resolves_in_the_kit(kit_python):
         f"names = {sorted(names)!r}\n"
         "print(json.dumps([n for n in names if resolve_name(n) is not None]))\n")))
     assert found == [], f"kit answers importable in the kit: {found}"
-    assert count_exercises() == 26, "the probe covers every graded function of 01-09"
+    listed, exercises = count_exercises()
+    assert listed == exercises == 25, (
+        f"{listed} of the {exercises} exercises (graded solution cells) list kit answers")
 
 
 def test_the_kit_imports_no_module_of_the_instructors_side(kit_python):
