@@ -111,6 +111,55 @@ def test_no_solution_line_or_hidden_test_is_in_the_kit(kit):
     assert found == [], f"{len(found)} solution or hidden-test lines in the kit: {found[:20]}"
 
 
+def test_no_model_solution_stands_for_most_of_its_length_in_the_wheel(kit):
+    """Issue 21's bar, with the grader's own fingerprints (copydetect's winnowing, names and
+    literals normalised, :data:`ivrkit.grading.similarity.NOISE` tokens a k-gram): no solution
+    cell's own code (less what the released notebook gives) has half of it in one file of the
+    wheel."""
+    import io
+
+    copydetect = pytest.importorskip("copydetect")
+    from ivrkit.grading.similarity import NOISE
+
+    (wheel,) = (kit / "wheels").glob("*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        files = {name: copydetect.CodeFingerprint(name, NOISE, 1, fp=io.StringIO(
+            archive.read(name).decode())) for name in archive.namelist() if name.endswith(".py")}
+    shares, covered = {}, set()
+    for path in sorted(SOLUTIONS.glob("*.ipynb")):
+        solution = nbformat.read(path, as_version=4)
+        given = {line.strip() for cell in coursework.release_notebook(solution, path.name).cells
+                 if cell.cell_type == "code" for line in cell.source.splitlines()}
+        for cell in solution.cells:
+            if cell.cell_type != "code" or coursework.cell_role(cell) != "solution":
+                continue
+            own = "\n".join(line for line in coursework.full_source(cell.source).splitlines()
+                            if line.strip() not in given)
+            mine = copydetect.CodeFingerprint("solution.py", NOISE, 1, fp=io.StringIO(own))
+            share, name = max((copydetect.compare_files(mine, theirs)[1][0], name)
+                              for name, theirs in files.items())
+            shares[path.stem, coursework.grade_id(cell)] = (round(float(share), 2), name)
+            covered.add(path.stem)
+    assert len(covered) == 9 and ("01_sinusoidal_motion", "fit_signal") in shares, sorted(shares)
+    most = {key: value for key, value in shares.items() if value[0] >= 0.5}
+    assert most == {}, f"model solutions standing for most of their length in the wheel: {most}"
+
+
+def test_the_kits_files_mention_only_what_the_kit_has(kit):
+    """The kit's README and requirements speak of the kit: ivrkit from its wheel (not
+    "editable"), no README table or section the kit's README lacks, no file it does not hold."""
+    readme = (kit / "README.md").read_text()
+    headings = {line.lstrip("#").strip().lower() for line in readme.splitlines()
+                if line.startswith("#")}
+    for name in ("README.md", "environment.txt", "binder/requirements.txt", "binder/postBuild"):
+        text = (kit / name).read_text()
+        assert "editable" not in text.lower() and "-e ." not in text.splitlines(), name
+        for part in re.findall(r"README's (\w+)", text):
+            assert part.lower() in headings, f"{name} refers to the README's {part}: {headings}"
+        for path in re.findall(r"(?<![\w/.])((?:docs|notebooks|wheels|binder)/[\w./-]*\w)", text):
+            assert (kit / path.split("#")[0]).exists(), f"{name} names {path}, not in the kit"
+
+
 def test_an_existing_kit_is_never_overwritten(kit, capsys):
     assert main(["release", str(SOLUTIONS), str(kit / "notebooks"), "--student-kit",
                  str(kit)]) == 1
@@ -177,14 +226,6 @@ def test_each_student_gets_a_kit_of_their_own_with_nothing_of_the_others(class_k
 
 # -- the kit installed as a student installs it ----------------------------------------------------
 
-#: Kit answers the kit cannot leave out, because they are what sets the work itself: notebook
-#: 01's exercises are the world's own joint signals and the cameras' projection, which the
-#: simulator needs to move the arm and the world's drawing to keep targets in view.
-SETS_THE_WORK = {"ivrkit.trajectories.sinusoidal_joints", "ivrkit.trajectories.sinusoids",
-                 "ivrkit.world.JointSignals.__call__", "ivrkit.camera.Camera.project",
-                 "ivrkit.camera.Camera.to_camera"}
-
-
 def every_kit_answer():
     """``{dotted name: notebook}`` of every name in a solution cell's ``kit_answers``."""
     from ivrkit.grading.plan import kit_answers
@@ -194,6 +235,16 @@ def every_kit_answer():
         for cell in nbformat.read(path, as_version=4).cells:
             names |= {name: path.stem for name in kit_answers(cell)}
     return names
+
+
+def count_exercises():
+    """``(exercises listing kit answers, exercises)``: the graded solution cells of 01-09."""
+    from ivrkit.grading.plan import kit_answers
+
+    cells = [cell for path in sorted(SOLUTIONS.glob("*.ipynb"))
+             for cell in nbformat.read(path, as_version=4).cells
+             if cell.cell_type == "code" and coursework.cell_role(cell) == "solution"]
+    return sum(1 for cell in cells if kit_answers(cell)), len(cells)
 
 
 @pytest.fixture(scope="module")
@@ -235,9 +286,10 @@ def test_no_kit_answer_resolves_in_the_kit(kit_python):
         "import json\nfrom ivrkit.coursework.answers import resolve_name\n"
         f"names = {sorted(names)!r}\n"
         "print(json.dumps([n for n in names if resolve_name(n) is not None]))\n")))
-    assert set(found) - SETS_THE_WORK == set(), f"kit answers importable in the kit: {found}"
-    exercises = {names[name] for name in found}
-    assert exercises <= {"01_sinusoidal_motion"}, exercises
+    assert found == [], f"kit answers importable in the kit: {found}"
+    listed, exercises = count_exercises()
+    assert listed == exercises == 25, (
+        f"{listed} of the {exercises} exercises (graded solution cells) list kit answers")
 
 
 def test_the_kit_imports_no_module_of_the_instructors_side(kit_python):
