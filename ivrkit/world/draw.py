@@ -7,9 +7,12 @@ the same generator, so the same seed always ends at the same world (a part that 
 :data:`MAX_DRAWS` times raises a RuntimeError: a bug in the ranges, never met in practice). The
 ranges keep the assignment's character (the report's world is inside or at the edge of each):
 
-- :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2–4 swing 60–100 % of their ±π/2 limits
-  with periods of 12–40 s, starting at q = 0 (phases 0, the known start of option 4.1); option
-  4.1's joint 1 swings 70–100 % of ±π;
+- :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2 and 4 swing 60–100 % of their ±π/2
+  limits, joint 3 :data:`JOINT3_AMPLITUDES` (97.5–100 %: it passes within 0.05 rad of ±π/2,
+  the singularity notebook 03 is about), with periods of 12–40 s (so both extremes fall in the
+  first 30 s), starting at q = 0 (phases 0, the known start of option 4.1); option 4.1's joint
+  1 swings :data:`JOINT1_AMPLITUDES` (99–100 % of ±π: it passes within 0.05 rad of ±π), and
+  task 2.1's motion must hide a sphere behind another in one camera at some moment;
 - :data:`TARGET_CENTRE`, :data:`TARGET_RADII`, :data:`TARGET_PERIODS`: the target circles a
   centre about 4 m above the shoulder on a tilted ellipse of 2–3 m, in 20–40 s: mostly
   reachable, dipping into the workspace's hollow for part of its period, like the original;
@@ -39,9 +42,11 @@ from ivrkit.world import arm, invariants
 from ivrkit.world.parts import JointSignals, LightSweep, Orbit
 from ivrkit.world.predict import kinematic_follow
 
-#: Joints 2–4's amplitudes as fractions of their limit π/2; option 4.1's joint 1's of π.
+#: Joints 2 and 4's amplitudes as fractions of their limit π/2; joint 3's (near its limit:
+#: within :data:`ivrkit.world.invariants.PASS_WITHIN` of it); option 4.1's joint 1's of π.
 JOINT_AMPLITUDES = (0.6, 1.0)
-JOINT1_AMPLITUDES = (invariants.JOINT1_SWEEP, 1.0)
+JOINT3_AMPLITUDES = (0.975, 1.0)
+JOINT1_AMPLITUDES = (0.99, 1.0)
 #: Joint periods, s.
 PERIODS = invariants.PERIODS
 #: The target's path: centre (x, y, z ranges, m), semi-axes (m), vertical tilt (m), period (s).
@@ -81,16 +86,23 @@ def draw_signals(rng):
     Returns
     -------
     JointSignals
-        Redrawn until :func:`ivrkit.world.invariants.signal_invariants` hold.
+        Redrawn until :func:`ivrkit.world.invariants.signal_invariants` and
+        :func:`ivrkit.world.invariants.hiding_invariants` hold.
 
     >>> draw_signals(np.random.default_rng(1)).phases
     (0.0, 0.0, 0.0, 0.0)
     """
-    return _until(rng, _signals, lambda s: invariants.signal_invariants(s, "sinusoidal_joints"))
+    def check(signals):
+        found = invariants.signal_invariants(signals, "sinusoidal_joints")
+        return found + invariants.hiding_invariants(signals) if all(i.holds for i in found) else (
+            found)
+    return _until(rng, _signals, check)
 
 
 def _signals(rng):
-    amplitudes = _HALF_PI * rng.uniform(*JOINT_AMPLITUDES, 3) * rng.choice([-1.0, 1.0], 3)
+    fractions = rng.uniform(*JOINT_AMPLITUDES, 3)
+    fractions[1] = rng.uniform(*JOINT3_AMPLITUDES)
+    amplitudes = _HALF_PI * fractions * rng.choice([-1.0, 1.0], 3)
     return JointSignals(_angles((0.0, *amplitudes)), _round((1.0, *rng.uniform(*PERIODS, 3))))
 
 

@@ -5,8 +5,14 @@ below. Each check is an :class:`Invariant`: a named value, the bound it must kee
 margin by which it keeps it, so tests and the benchmark can assert and print them.
 
 - **joint signals** start at q = 0, keep every sphere at least :data:`FLOOR_MARGIN` above the
-  floor over :data:`SIGNAL_HORIZON` seconds, and have periods in :data:`PERIODS`; option 4.1's
-  joint 1 sweeps at least :data:`JOINT1_SWEEP` of ±π;
+  floor over :data:`SIGNAL_HORIZON` seconds, and have periods in :data:`PERIODS`; in task 2.1's
+  first :data:`SINGULAR_SECONDS`, q3 comes within :data:`PASS_WITHIN` of +π/2 and of −π/2 (the
+  singularity notebook 03 is about); option 4.1's joint 1 sweeps at least :data:`JOINT1_SWEEP`
+  of ±π and, within notebook 08's :data:`JOINT1_SECONDS`, comes within :data:`PASS_WITHIN` of
+  +π and of −π;
+- **a sphere hides behind another**: in task 2.1's first :data:`OCCLUSION_SECONDS`, at some
+  tick one of the blue, green and red spheres shows at most :data:`HIDDEN` of its disc in one
+  camera, the rest covered by another sphere or a link (:func:`hiding_invariants`);
 - **target and box** stay inside both 800 px images by :data:`IMAGE_MARGIN` pixels, never
   overlap each other in either image, and stay clear of the floor and the arm's base; the
   target is out of the reachable workspace (:func:`ivrkit.workspace.workspace_distance`) for
@@ -52,6 +58,12 @@ SIGNAL_HORIZON = 60.0
 PERIODS = (12.0, 40.0)
 #: Option 4.1's joint 1 amplitude, at least this fraction of π.
 JOINT1_SWEEP = 0.7
+#: How near a joint must come to the angle it passes (q3 to ±π/2, option 4.1's q1 to ±π), rad.
+PASS_WITHIN = 0.05
+#: Task 2.1's seconds in which q3 passes both ±π/2 (notebook 03 records 30 s).
+SINGULAR_SECONDS = 30.0
+#: Option 4.1's seconds in which q1 passes both ±π (notebook 08 records 30 s).
+JOINT1_SECONDS = 30.0
 #: Pixels between an object's outline and the image's edge (800 px images).
 IMAGE_MARGIN = 40.0
 #: Fraction of the target's period it spends out of reach: (at least, at most; the report's
@@ -75,6 +87,9 @@ VISIBLE = 0.3
 #: :data:`OCCLUSION_SECONDS` of task 2.1's motion.
 TARGET_VISIBLE = 0.75
 OCCLUSION_SECONDS = 30.0
+#: At some tick of task 2.1's first :data:`OCCLUSION_SECONDS`, some sphere (blue, green or
+#: red) shows at most this fraction of its disc in one camera: mostly hidden.
+HIDDEN = 0.5
 #: The light's coefficient stays within this, and its period within :data:`LIGHT_PERIODS`, s.
 LIGHT_RANGE = (0.05, 0.8)
 LIGHT_PERIODS = (6.0, 20.0)
@@ -139,12 +154,17 @@ def signal_invariants(signals, name):
     -------
     list of Invariant
         The start at q = 0 (rad), the lowest sphere's bottom over :data:`SIGNAL_HORIZON` (m),
-        the shortest and longest period (s), and for ``"joint1_moving"`` joint 1's amplitude as
-        a fraction of π.
+        the shortest and longest period (s); for ``"sinusoidal_joints"`` how near q3 comes to
+        +π/2 and to −π/2 in :data:`SINGULAR_SECONDS` (rad); for ``"joint1_moving"`` joint 1's
+        amplitude as a fraction of π and how near q1 comes to +π and to −π in
+        :data:`JOINT1_SECONDS` (rad).
 
     >>> from ivrkit.world import World
     >>> [i.holds for i in signal_invariants(World.original().joint1_moving, "joint1_moving")]
-    [True, False, True, True, True]
+    [True, False, True, True, True, True, True]
+    >>> passes = signal_invariants(World.original().sinusoidal_joints, "sinusoidal_joints")[4:]
+    >>> [(i.name, i.value) for i in passes]   # the report's q3 reaches ±π/2 at 9 s and 27 s
+    [('sinusoidal_joints: q3 comes near +π/2', 0.0), ('sinusoidal_joints: q3 comes near -π/2', 0.0)]
     """
     t = np.arange(0.0, SIGNAL_HORIZON, 0.05)
     lowest = float(np.min(_sphere_heights(signals(t))))
@@ -156,10 +176,22 @@ def signal_invariants(signals, name):
         Invariant(f"{name}: shortest period", min(moving), PERIODS[0], True, "s"),
         Invariant(f"{name}: longest period", max(moving), PERIODS[1], False, "s"),
     ]
+    if name == "sinusoidal_joints":
+        found += _passes(signals, name, 2, np.pi / 2, "π/2", SINGULAR_SECONDS)
     if name == "joint1_moving":
         found.append(Invariant(f"{name}: joint 1's sweep, fraction of π",
                                abs(signals.amplitudes[0]) / np.pi, JOINT1_SWEEP, True))
+        found += _passes(signals, name, 0, np.pi, "π", JOINT1_SECONDS)
     return found
+
+
+def _passes(signals, name, joint, angle, label, seconds):
+    """How near joint ``joint`` comes to ``+angle`` and to ``-angle`` in ``seconds`` (rad)."""
+    q = signals(np.linspace(0.0, seconds, int(seconds * 100) + 1))[:, joint]
+    return [Invariant(f"{name}: q{joint + 1} comes near {sign}{label}",
+                      round(float(np.min(np.abs(q - side * angle))), 12), PASS_WITHIN, False,
+                      "rad")
+            for sign, side in (("+", 1.0), ("-", -1.0))]
 
 
 def _sphere_heights(q):
@@ -363,6 +395,32 @@ def occlusion_invariants(signals, target):
                       TARGET_VISIBLE, True)]
 
 
+def hiding_invariants(signals):
+    """Whether, on task 2.1's motion, a sphere hides behind another sphere or a link.
+
+    Over :data:`OCCLUSION_SECONDS` (every 0.25 s), the least any of the blue, green and red
+    spheres shows of its disc in one camera (ray-cast against the arm's spheres and links,
+    :func:`ivrkit.world.visibility.hidden_fraction`) must be at most :data:`HIDDEN`: at some
+    moment the vision pipeline must cope with a sphere it can barely see.
+
+    Parameters
+    ----------
+    signals : ivrkit.world.JointSignals
+
+    Returns
+    -------
+    list of Invariant
+
+    >>> from ivrkit.world import World
+    >>> hiding_invariants(World.original().sinusoidal_joints)[0].holds   # at 29.5 s, 11 % shows
+    True
+    """
+    t = np.arange(0.0, OCCLUSION_SECONDS + 1e-9, 0.25)
+    least = float(np.min(visibility.hidden_fraction(signals(t))))
+    return [Invariant("sinusoidal_joints: a sphere mostly hidden in one camera", least, HIDDEN,
+                      False)]
+
+
 def world_invariants(world):
     """Every invariant of a world, named, with its value, bound and margin.
 
@@ -373,9 +431,10 @@ def world_invariants(world):
     Returns
     -------
     list of Invariant
-        Those of :func:`signal_invariants` (both signals), :func:`path_invariants`,
-        :func:`occlusion_invariants`, :func:`avoidance_invariants`,
-        :func:`configuration_invariants` and :func:`light_invariants`. The report's world breaks five: its arm dips under the
+        Those of :func:`signal_invariants` (both signals), :func:`hiding_invariants`,
+        :func:`path_invariants`, :func:`occlusion_invariants`, :func:`avoidance_invariants`,
+        :func:`configuration_invariants` and :func:`light_invariants`. The report's world
+        breaks five: its arm dips under the
         base disc's plane, covers 41 % of the target in one camera at a time, and its box
         never comes near the arm.
 
@@ -389,6 +448,7 @@ def world_invariants(world):
     """
     return (signal_invariants(world.sinusoidal_joints, "sinusoidal_joints")
             + signal_invariants(world.joint1_moving, "joint1_moving")
+            + hiding_invariants(world.sinusoidal_joints)
             + path_invariants(world.target_position, world.box_position)
             + occlusion_invariants(world.sinusoidal_joints, world.target_position)
             + avoidance_invariants(world.target_position, world.box_position)

@@ -60,6 +60,35 @@ def _arm_balls(q, target):
     return np.array(centres), np.append(_BALL_RADII, geometry.TARGET_RADIUS)
 
 
+def hidden_fraction(q):
+    """The least a moving sphere (blue, green, red) shows of its disc in one camera, per pose.
+
+    Only the arm's own balls hide it (the target is left out), so a small value means a sphere
+    mostly behind another sphere or a link in that camera.
+
+    Parameters
+    ----------
+    q : (n, 4) float, radians
+
+    Returns
+    -------
+    (n,) float, 0..1
+        Per configuration, the minimum over the three spheres and both cameras of the fraction
+        of rays through its disc that reach it first.
+
+    >>> round(float(hidden_fraction([[0.0, 0.0, 0.0, 0.0]])[0]), 2)   # upright: all shows, nearly
+    0.97
+    """
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    points = sphere_positions(q)
+    balls = [points[c] for c in geometry.SPHERE_COLOURS]
+    for start, end, _, fractions in LINK_BALLS:
+        balls += [points[start] + s * (points[end] - points[start]) for s in fractions]
+    balls = np.stack(balls, axis=1)                                   # (n, balls, 3)
+    return np.min([_visible_fractions(camera.position, i, balls, _BALL_RADII)
+                   for camera in _CAMERAS for i in (1, 2, 3)], axis=0)
+
+
 def _least_visible(q, target):
     centres, radii = _arm_balls(q, target)
     fractions = []
@@ -70,23 +99,32 @@ def _least_visible(q, target):
 
 
 def _visible_fraction(eye, index, centres, radii):
+    """The fraction of the rays from ``eye`` through ball ``index``'s disc that reach it first."""
+    return float(_visible_fractions(eye, index, np.asarray(centres, float)[None], radii)[0])
+
+
+def _visible_fractions(eye, index, centres, radii):
+    """``(n,)``: :func:`_visible_fraction` for ``n`` scenes of balls at once, ``centres`` (n, B, 3)."""
     eye = np.asarray(eye, dtype=float)
-    centre, radius = centres[index], radii[index]
-    forward = (centre - eye) / np.linalg.norm(centre - eye)
+    centre, radius = centres[:, index], radii[index]
+    forward = (centre - eye) / np.linalg.norm(centre - eye, axis=1, keepdims=True)
     side = np.cross(forward, [0.0, 0.0, 1.0])
-    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0, 0])
+    length = np.linalg.norm(side, axis=1, keepdims=True)
+    side = np.where(length > 1e-9, side / np.maximum(length, 1e-12), [1.0, 0.0, 0.0])
     up = np.cross(side, forward)
     angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
-    offsets = [np.zeros(3)] + [rho * radius * (np.cos(a) * side + np.sin(a) * up)
-                               for rho in (0.3, 0.6, 0.9) for a in angles]
-    rays = np.array([centre + o - eye for o in offsets])
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    relative = centres - eye
-    along = rays @ relative.T                                         # (rays, balls)
-    inside = along ** 2 - np.sum(relative ** 2, axis=1) + radii ** 2
+    rho = np.concatenate([[0.0], np.repeat([0.3, 0.6, 0.9], 12)]) * radius
+    turn = np.concatenate([[0.0], np.tile(angles, 3)])
+    offsets = (rho[None, :, None] * (np.cos(turn)[None, :, None] * side[:, None]
+                                     + np.sin(turn)[None, :, None] * up[:, None]))
+    rays = centre[:, None] + offsets - eye                            # (n, rays, 3)
+    rays /= np.linalg.norm(rays, axis=2, keepdims=True)
+    relative = centres - eye                                          # (n, balls, 3)
+    along = np.einsum("nrk,nbk->nrb", rays, relative)
+    inside = along ** 2 - np.sum(relative ** 2, axis=2)[:, None] + radii ** 2
     with np.errstate(invalid="ignore"):
-        hit = np.where(inside >= 0, along - np.sqrt(inside), np.inf)
-    own = hit[:, index]
-    others = np.delete(hit, index, axis=1)
+        hit = np.where(inside >= 0, along - np.sqrt(np.maximum(inside, 0)), np.inf)
+    own = hit[..., index]
+    others = np.delete(hit, index, axis=2)
     others = np.where(others > 0, others, np.inf)
-    return float(np.mean(np.all(others >= own[:, None] - 1e-6, axis=1) & np.isfinite(own)))
+    return np.mean(np.all(others >= own[..., None] - 1e-6, axis=2) & np.isfinite(own), axis=1)
