@@ -148,8 +148,8 @@ def sphere_jacobians(q):
     return moves
 
 
-def inverse_kinematics(position, q, *, rest=None, iterations=20):
-    """Joint angles that put the end effector at ``position``, by pybullet's inverse kinematics.
+def inverse_kinematics(position, q, *, rest=None, iterations=20, link=END_EFFECTOR_LINK):
+    """Joint angles that put a link (the end effector) at ``position``, by pybullet's IK.
 
     pybullet iterates a damped least-squares step from ``q``; given ``rest``, its null-space
     variant also pulls the joints towards ``rest`` where that leaves the end effector be.
@@ -163,6 +163,9 @@ def inverse_kinematics(position, q, *, rest=None, iterations=20):
         The angles the null space pulls towards.
     iterations : int
         pybullet's ``maxNumIterations``.
+    link : int
+        The URDF link to place (:data:`SPHERE_LINKS`): the end effector by default; the green
+        sphere's (the elbow) moves only joints 1–3.
 
     Returns
     -------
@@ -172,17 +175,19 @@ def inverse_kinematics(position, q, *, rest=None, iterations=20):
     >>> q = inverse_kinematics([0.0, -3.0, 8.0], [0.0, 0.1, 0.0, 0.0])
     >>> bool(np.linalg.norm(end_effector(q) - [0.0, -3.0, 8.0]) < 0.01)
     True
+    >>> elbow = inverse_kinematics([0.0, -2.1, 5.3], [0.0, 0.1, 0.0, 0.0], link=SPHERE_LINKS["green"])
+    >>> np.round(sphere_positions(elbow)["green"], 2).tolist()
+    [0.0, -2.1, 5.3]
     """
     pybullet, client, robot = _arm()
     _pose(pybullet, client, robot, np.asarray(q, dtype=float).reshape(4).tolist())
     position = [float(x) for x in np.asarray(position, dtype=float).reshape(3)]
     if rest is None:
         found = pybullet.calculateInverseKinematics(
-            robot, END_EFFECTOR_LINK, position, maxNumIterations=iterations,
-            physicsClientId=client)
+            robot, link, position, maxNumIterations=iterations, physicsClientId=client)
     else:
         found = pybullet.calculateInverseKinematics(
-            robot, END_EFFECTOR_LINK, position, lowerLimits=_LIMITS[:, 0].tolist(),
+            robot, link, position, lowerLimits=_LIMITS[:, 0].tolist(),
             upperLimits=_LIMITS[:, 1].tolist(), jointRanges=(_LIMITS[:, 1] - _LIMITS[:, 0]).tolist(),
             restPoses=[float(a) for a in np.asarray(rest, dtype=float).reshape(4)],
             maxNumIterations=iterations, physicsClientId=client)

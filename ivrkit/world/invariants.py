@@ -19,9 +19,11 @@ margin by which it keeps it, so tests and the benchmark can assert and print the
   part of its period, :data:`UNREACHABLE`, no more;
 - **avoidance matters**: following the target without avoidance, links 2 and 3 come within
   :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
-  least :data:`NULLSPACE_GAIN` and tracks as well. Both are predicted by
-  :func:`ivrkit.world.predict.kinematic_follow`, pybullet's inverse kinematics on a perfect
-  arm and the true target;
+  least :data:`NULLSPACE_GAIN` to their closest approach and tracks as well. Both are
+  predicted by :func:`ivrkit.world.predict.kinematic_follow` (pybullet's inverse kinematics on
+  a perfect arm, the true target, the box avoided once both cameras see it) and held to the
+  tighter bounds :data:`PREDICTED_APPROACH` and :data:`PREDICTED_GAIN`, so that they hold in
+  the real loop with vision;
 - **the target stays in view**: on task 2.1's motion the arm never covers more than a quarter
   of the target's disc in either camera (:data:`TARGET_VISIBLE`);
 - **configurations** keep every sphere above the floor and each sphere visible, in at least
@@ -73,6 +75,12 @@ UNREACHABLE = (0.05, 0.5)
 CLOSE_APPROACH = 0.3
 #: What the null-space term must add to that closest approach, at least, m.
 NULLSPACE_GAIN = 0.3
+#: The bounds the prediction (:func:`avoidance_invariants`) is held to, m: tighter than the real
+#: loop's by more than the predictor's worst disagreement with it, with vision at 800 px
+#: (measured over 40 worlds, links 2/3's closest approach 0.11 m nearer in the prediction at
+#: most, the gain 0.21 m larger at most; docs/worlds.md).
+PREDICTED_APPROACH = CLOSE_APPROACH - 0.15
+PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
 #: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
 TRACKING_SLACK = 0.05
 #: The time span whose closest approach counts, s: after the arm has caught the target and
@@ -290,8 +298,11 @@ def avoidance_invariants(target, box, *, plain=None):
 
     Over :data:`APPROACH_WINDOW`, following the target without avoidance must bring links 2
     or 3 within :data:`CLOSE_APPROACH` of the box, and the null-space term alone (goal = the
-    target) must add at least :data:`NULLSPACE_GAIN` to the arm's closest approach, tracking
-    within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor).
+    target) must add at least :data:`NULLSPACE_GAIN` to links 2/3's closest approach, tracking
+    within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor): in the real
+    loop, with vision. The prediction is held to the bounds with margins
+    (:data:`PREDICTED_APPROACH`, :data:`PREDICTED_GAIN`) that cover its measured disagreement
+    with the real loop.
 
     Parameters
     ----------
@@ -311,17 +322,17 @@ def avoidance_invariants(target, box, *, plain=None):
     seconds = APPROACH_WINDOW[1]
     plain = predict.rescore(plain or predict.kinematic_follow(target, box, seconds=seconds),
                             target, box)
-    avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
     window = plain.t >= APPROACH_WINDOW[0] - 1e-9
     closest = float(np.min(plain.link_clearance[window]))
-    gain = float(np.min(avoiding.clearance[window]) - np.min(plain.clearance[window]))
+    found = [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
+                       PREDICTED_APPROACH, False, "m")]
+    avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
+    gain = float(np.min(avoiding.link_clearance[window])) - closest
     slack = _rms(avoiding.tracking_error[window]) - _rms(plain.tracking_error[window])
-    return [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
-                      CLOSE_APPROACH, False, "m"),
-            Invariant("box: closest approach added by the null space (predicted)", gain,
-                      NULLSPACE_GAIN, True, "m"),
-            Invariant("box: null space's extra tracking error (predicted)", slack,
-                      TRACKING_SLACK, False, "m")]
+    return found + [Invariant("box: closest approach added by the null space (predicted)",
+                              gain, PREDICTED_GAIN, True, "m"),
+                    Invariant("box: null space's extra tracking error (predicted)", slack,
+                              TRACKING_SLACK, False, "m")]
 
 
 def _rms(values):

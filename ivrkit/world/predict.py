@@ -1,16 +1,19 @@
 """A cheap predictor of notebook 07's runs: the simulator's own inverse kinematics, no physics.
 
 :func:`kinematic_follow` follows the true target from q = 0 on a perfect arm (the arm is where
-it is put), tick by tick, with pybullet's inverse kinematics (:mod:`ivrkit.world.arm`), and
-optionally steps the joints up the gradient of the links' clearance from the box before each
-solve, so that the solve keeps the end effector on its goal and the step moves only what the
-end effector does not need: the null space. It takes a fraction of a second, so
-:meth:`ivrkit.World.for_student` can predict, for every draw, how close links 2 and 3 come to
-the box with and without avoidance; the real loop (pybullet's physics, vision and the
-students' controllers) is measured against it by the tests and the benchmark.
+it is put), tick by tick, with pybullet's inverse kinematics (:mod:`ivrkit.world.arm`). With
+``nullspace`` it then searches the arm's one self-motion: the elbow swung about the axis from
+the shoulder to the goal (every such swing leaves the end effector where it is), by a step
+either way, each put by pybullet's IK (the elbow's link to its swung place, then the end
+effector back on its goal), and keeps the pose whose links 2 and 3 are clearest of the box. It
+takes a fraction of a second, so :meth:`ivrkit.World.for_student` can predict, for every draw,
+how close links 2 and 3 come to the box with and without avoidance; the real loop (pybullet's
+physics, vision and the students' controllers) is measured against it by the tests and the
+benchmark.
 
-It uses the simulator and nothing of the kit's answers (no forward kinematics of the kit's,
-no pseudo-inverse, no control law), so a student's laptop draws the same world as the grader.
+It uses the simulator and nothing of the kit's answers (no forward kinematics of the kit's, no
+Jacobian, pseudo-inverse or gradient, no control law), so a student's laptop draws the same
+world as the grader.
 
 >>> from ivrkit.world import World
 >>> world = World.original()
@@ -27,14 +30,22 @@ from ivrkit import geometry
 from ivrkit.checks import check_number
 from ivrkit.clearance import box_offset, part_clearances
 from ivrkit.workspace import workspace_distance
-from ivrkit.world import arm
+from ivrkit.world import arm, visibility
 
-_LIMITS = np.asarray(geometry.JOINT_LIMITS, dtype=float)
 #: The parts of the arm that make up "links 2 and 3" (the elbow's sphere joins them).
 LINK_PARTS = ("link2", "green", "link3")
-#: Where the clearance's gradient samples links 2 and 3: fractions along each.
-_ALONG = np.linspace(0.0, 1.0, 6)
-_STEP = 1e-3  # rad: the central differences of the clearance's gradient
+#: How much of the box each camera must see, past the arm and the target, before the
+#: null-space run avoids it.
+BOX_SEEN = 0.5
+#: How fast the null-space run swings the elbow about the shoulder–goal axis, at most, rad/s.
+SWING_RATE = 2.0
+_ELBOW_ITERATIONS = 10
+#: Where :func:`_link_gaps` samples links 2 and 3 (fractions along each), and the radii there:
+#: link 2's, link 3's, then the elbow's sphere.
+_ALONG = np.linspace(0.0, 1.0, 8)
+_ALONG_RADII = np.concatenate([np.full(8, geometry.LINK_RADII[1]), np.full(8, geometry.LINK_RADII[2]),
+                               [geometry.SPHERE_RADII["green"]]])
+_REACH_SLACK = 0.01  # m: how much further from the goal a swung pose may end
 
 
 @dataclass(frozen=True, repr=False)
@@ -66,7 +77,7 @@ class KinematicRun:
 
 
 def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, kp=2.5,
-                     avoid_gain=1.5, avoid_softness=0.3):
+                     swing_rate=SWING_RATE):
     """Follow ``target`` from q = 0 with pybullet's inverse kinematics; measure the clearance.
 
     At each tick :math:`t_k` the end effector's goal is where the target goes next, less what
@@ -75,11 +86,14 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
     .. math::
 
         g_k = p(t_{k+1}) + e^{-k_p \\Delta t}\\,(x(q_k) - p(t_k)), \\qquad
-        q_{k+1} = \\mathrm{IK}(g_k \\mid \\text{from } q_k + \\Delta t\\, k_0 \\nabla_q w(q_k))
+        q_{k+1} = \\mathrm{IK}(g_k \\mid \\text{from } q_k)
 
-    with :math:`w` the smooth minimum (softness :math:`\\sigma`) of the gaps between the box and
-    points along links 2 and 3 and its gradient by central differences of pybullet's link
-    states; without ``nullspace`` the solve starts from :math:`q_k` itself.
+    and with ``nullspace``, :math:`q_{k+1}` is then the clearest (links 2 and 3 from the box
+    at :math:`t_k`) of itself and the two poses with the elbow swung by
+    :math:`\\pm\\omega\\,\\Delta t` about the shoulder–goal axis that still reach the goal;
+    from the first tick on which the box shows at least :data:`BOX_SEEN` of itself in both
+    cameras (:func:`ivrkit.world.visibility.box_visible`), as vision must find it before the
+    null-space term can act (its track then carries it through passing occlusions).
 
     Parameters
     ----------
@@ -87,14 +101,13 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
         The target's and the box's positions (e.g. a world's ``target_position``).
     seconds : float, > 0
     nullspace : bool
-        Step up the clearance's gradient before each solve.
+        Swing the elbow away from the box where that keeps the goal.
     rate : float, Hz
         Ticks per second.
     kp : float, 1/s
         How fast a miss decays.
-    avoid_gain, avoid_softness : float, rad/s per m and m
-        :math:`k_0` and :math:`\\sigma` (as ``ControlConfig``'s ``avoid_gain`` and
-        ``avoid_softness``).
+    swing_rate : float, > 0, rad/s
+        :math:`\\omega`, the fastest the elbow swings.
 
     Returns
     -------
@@ -103,7 +116,7 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
     Raises
     ------
     ValueError
-        If ``seconds`` or ``rate`` is not positive.
+        If ``seconds``, ``rate`` or ``swing_rate`` is not positive.
 
     >>> from ivrkit.world import World
     >>> world = World.original()
@@ -113,6 +126,7 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
     """
     seconds = check_number("seconds", seconds, low=0, low_open=True)
     rate = check_number("rate", rate, low=0, low_open=True)
+    swing_rate = check_number("swing_rate", swing_rate, low=0, low_open=True)
     dt = 1 / rate
     t = np.arange(max(1, round(seconds * rate))) * dt
     goals = np.asarray(target(np.append(t, t[-1] + dt)), dtype=float)
@@ -120,28 +134,52 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
     decay = np.exp(-kp * dt)
     q = np.zeros(4)
     rows = []
+    seen = False
     for k in range(len(t)):
         rows.append(q)
-        miss = arm.end_effector(q) - goals[k]
-        start = q + dt * avoid_gain * _clearance_gradient(q, boxes[k], avoid_softness) if (
-            nullspace) else q
-        q = arm.inverse_kinematics(goals[k + 1] + decay * miss, start)
+        goal = goals[k + 1] + decay * (arm.end_effector(q) - goals[k])
+        seen = seen or (nullspace and visibility.box_visible(q, goals[k], boxes[k]) >= BOX_SEEN)
+        q = arm.inverse_kinematics(goal, q)
+        if seen:
+            q = _clearest_swing(q, goal, boxes[k], swing_rate * dt)
     return _measured(t, np.array(rows), goals[:-1], boxes)
 
 
-def _clearance_gradient(q, box, softness):
-    """``(4,)``: the gradient in q of the smooth minimum gap of links 2 and 3 to ``box``, m/rad."""
-    rows = np.vstack([q + _STEP * np.eye(4), q - _STEP * np.eye(4)])
-    at = arm.sphere_positions(rows)
-    points = np.stack([at["blue"] + s * (at["green"] - at["blue"]) for s in _ALONG]
-                      + [at["green"] + s * (at["red"] - at["green"]) for s in _ALONG[1:-1]], axis=1)
-    radii = np.repeat(geometry.LINK_RADII[1:], [len(_ALONG), len(_ALONG) - 2])
+def _clearest_swing(q, goal, box, angle):
+    """Of ``q`` and its elbow swung by ``±angle`` about the shoulder–goal axis (then put back on
+    ``goal``), the pose whose links 2 and 3 are clearest of ``box``, among those that miss
+    ``goal`` by at most :data:`_REACH_SLACK` more than ``q`` does."""
+    spheres = arm.sphere_positions(q)
+    shoulder = spheres["blue"]
+    axis = (goal - shoulder) / max(np.linalg.norm(goal - shoulder), 1e-9)
+    poses = [q]
+    for turn in (-angle, angle):
+        elbow = shoulder + _turned(spheres["green"] - shoulder, axis, turn)
+        swung = arm.inverse_kinematics(elbow, q, link=arm.SPHERE_LINKS["green"],
+                                       iterations=_ELBOW_ITERATIONS)
+        poses.append(arm.inverse_kinematics(goal, swung))
+    poses = np.array(poses)
+    at = arm.sphere_positions(poses)
+    miss = np.linalg.norm(at["red"] - goal, axis=1)
+    gaps = _link_gaps(at, box)
+    return poses[int(np.argmax(np.where(miss <= miss[0] + _REACH_SLACK, gaps, -np.inf)))]
+
+
+def _link_gaps(spheres, box):
+    """``(n,)``: the gap between the box and links 2 and 3 (with the elbow's sphere), sampled at
+    points along them (:data:`_ALONG`; cheaper than the exact :func:`part_clearances`), m."""
+    points = np.stack([spheres["blue"] + s * (spheres["green"] - spheres["blue"]) for s in _ALONG]
+                      + [spheres["green"] + s * (spheres["red"] - spheres["green"])
+                         for s in _ALONG] + [spheres["green"]], axis=1)          # (n, points, 3)
     gaps = np.linalg.norm(box_offset(points.reshape(-1, 3), box), axis=1).reshape(
-        points.shape[:2]) - radii
-    nearest = gaps.min(axis=1)
-    smooth = nearest - softness * np.log(
-        np.exp(-(gaps - nearest[:, None]) / softness).sum(axis=1))
-    return (smooth[:4] - smooth[4:]) / (2 * _STEP)
+        points.shape[:2]) - _ALONG_RADII
+    return gaps.min(axis=1)
+
+
+def _turned(vector, axis, angle):
+    """``vector`` turned by ``angle`` about the unit ``axis`` (Rodrigues' formula)."""
+    cos, sin = np.cos(angle), np.sin(angle)
+    return vector * cos + np.cross(axis, vector) * sin + axis * (axis @ vector) * (1 - cos)
 
 
 def rescore(run, target, box):

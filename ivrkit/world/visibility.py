@@ -16,9 +16,12 @@ import numpy as np
 
 from ivrkit import geometry
 from ivrkit.camera import default_cameras
+from ivrkit.clearance import BOX_HALF_SIZE
 from ivrkit.world.arm import sphere_positions
 
 _CAMERAS = default_cameras(800)
+#: The box as a ball: its half-diagonal in the cameras' (vertical) image planes, m.
+BOX_RADIUS = float(np.hypot(BOX_HALF_SIZE[0], BOX_HALF_SIZE[2]))
 _RADII = np.array([geometry.SPHERE_RADII[c] for c in geometry.SPHERE_COLOURS])
 
 #: The links as chains of balls, one a radius apart: (start sphere, end sphere, radius, fractions).
@@ -87,6 +90,34 @@ def hidden_fraction(q):
     balls = np.stack(balls, axis=1)                                   # (n, balls, 3)
     return np.min([_visible_fractions(camera.position, i, balls, _BALL_RADII)
                    for camera in _CAMERAS for i in (1, 2, 3)], axis=0)
+
+
+def box_visible(q, target, box):
+    """How much of the box's disc each camera sees past the arm and the target, the lesser.
+
+    The box is a ball of its half-diagonal (:data:`BOX_RADIUS`); vision triangulates it from
+    both cameras, so the lesser fraction says whether it can be found.
+
+    Parameters
+    ----------
+    q : (4,) float, radians
+    target, box : (3,) float, m
+        The target's and the box's centres.
+
+    Returns
+    -------
+    float, 0..1
+
+    >>> box_visible([0.0, 0.0, 0.0, 0.0], [0.0, 3.0, 7.0], [3.0, 0.0, 5.0])
+    1.0
+    >>> box_visible([0.0, 0.0, 0.0, 0.0], [0.0, 3.0, 7.0], [-1.5, 0.0, 2.6])  # behind the shoulder
+    0.0
+    """
+    centres, radii = _arm_balls(q, target)
+    centres = np.vstack([centres, np.asarray(box, dtype=float).reshape(1, 3)])
+    radii = np.append(radii, BOX_RADIUS)
+    return min(_visible_fraction(camera.position, len(radii) - 1, centres, radii)
+               for camera in _CAMERAS)
 
 
 def _least_visible(q, target):
