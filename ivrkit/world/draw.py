@@ -55,11 +55,12 @@ TARGET_RADII = (2.0, 3.0)
 TARGET_TILT = (-1.2, 1.2)
 TARGET_PERIODS = (20.0, 40.0)
 #: When the box meets the arm (s), how far along links 2/3 (0 the shoulder, 1 the elbow,
-#: 2 the end effector), the gap between link and box surfaces there (m) and the box path's
-#: other semi-axis (m).
+#: 2 the end effector), the gap between link and box surfaces there (m; below 0 the link
+#: would pass through the box, so that the real arm, which lags the perfect one and takes
+#: another self-motion, still comes within 0.3 m) and the box path's other semi-axis (m).
 BOX_MEETING = (7.0, 14.0)
 BOX_ALONG = (0.5, 1.4)
-BOX_GAP = (0.0, 0.2)
+BOX_GAP = (-0.15, 0.05)
 BOX_RADII = (0.3, 1.2)
 #: The light's mean, amplitude (at most what keeps it in the invariants' range) and period (s).
 LIGHT_MEANS = (0.3, 0.5)

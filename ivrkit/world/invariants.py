@@ -79,7 +79,7 @@ NULLSPACE_GAIN = 0.3
 #: loop's by more than the predictor's worst disagreement with it, with vision at 800 px
 #: (measured over 40 worlds, links 2/3's closest approach 0.11 m nearer in the prediction at
 #: most, the gain 0.21 m larger at most; docs/worlds.md).
-PREDICTED_APPROACH = CLOSE_APPROACH - 0.15
+PREDICTED_APPROACH = CLOSE_APPROACH - 0.25
 PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
 #: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
 TRACKING_SLACK = 0.05
