@@ -14,7 +14,8 @@ from ivrkit.world import REPORT_CONFIGURATIONS, World, invariants
 COURSE = "ivr-test"
 #: The worlds every invariant is checked in (parametrised, so pytest-xdist can split them).
 STUDENTS = [f"s{2000000 + k}" for k in range(20)]
-#: The subset also run through the real pybullet loop.
+#: The subset also run through the real pybullet loop observing the truth (with vision, the
+#: worlds of tests/test_world_problems.py).
 LOOP_STUDENTS = STUDENTS[:4]
 
 
@@ -110,16 +111,15 @@ def test_the_null_space_moves_the_arm_away_from_the_box_in_the_real_loop(student
                 sim, invariants.APPROACH_WINDOW[1], nullspace=nullspace, keep_out=0.0,
                 observe=lambda images, cameras, sim=sim: sim.truth(), progress=False)
     window = runs[False].t >= invariants.APPROACH_WINDOW[0] - 1e-9
-    plain = runs[False].part_clearances()
-    links = min(float(np.min(plain[name][window])) for name in ("link2", "green", "link3"))
-    closest = {ns: float(np.min(run.clearance[window])) for ns, run in runs.items()}
-    assert links <= invariants.CLOSE_APPROACH, (
-        f"{world}: expected links 2/3 within {invariants.CLOSE_APPROACH} m of the box, got {links}")
-    assert closest[True] - closest[False] >= invariants.NULLSPACE_GAIN, (
-        f"{world}: expected the null space to add >= {invariants.NULLSPACE_GAIN} m, got "
-        f"{closest[False]:.3f} -> {closest[True]:.3f} m")
-    tracking = {ns: run.rms_tracking_error(after=invariants.APPROACH_WINDOW[0])
-                for ns, run in runs.items()}
+    links = {ns: min(float(np.min(run.part_clearances()[name][window]))
+                     for name in ("link2", "green", "link3")) for ns, run in runs.items()}
+    assert links[False] <= invariants.CLOSE_APPROACH, (
+        f"{world}: expected links 2/3 within {invariants.CLOSE_APPROACH} m of the box, got "
+        f"{links[False]}")
+    assert links[True] - links[False] >= invariants.NULLSPACE_GAIN, (
+        f"{world}: expected the null space to add >= {invariants.NULLSPACE_GAIN} m to links "
+        f"2/3's closest approach, got {links[False]:.3f} -> {links[True]:.3f} m")
+    tracking = {ns: run.rms_tracking_error(after=3.0) for ns, run in runs.items()}
     assert tracking[True] <= tracking[False] + invariants.TRACKING_SLACK, (
         f"{world}: expected tracking within {invariants.TRACKING_SLACK} m, got {tracking}")
 

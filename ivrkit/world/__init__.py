@@ -9,8 +9,9 @@ The modules, in the order a world is made:
 - :mod:`ivrkit.world.invariants` — what every world must satisfy, measured with margins
   (:func:`world_invariants`); :mod:`ivrkit.world.predict`, the cheap kinematic loop that
   predicts whether avoiding the box matters (:func:`kinematic_follow`);
-- :mod:`ivrkit.world.visibility` — what each camera sees of the arm and the target, by
-  ray-casting (for the invariants of the configurations and of the target's view);
+- :mod:`ivrkit.world.visibility` — what each camera sees of the arm, the target and the box,
+  by ray-casting (for the invariants of the configurations, of the target's view and of a
+  hidden sphere, and for when the predictor's vision finds the box);
 - :mod:`ivrkit.world.draw` — the ranges a student's world is drawn from, and the drawing;
 - :mod:`ivrkit.world.model` — :class:`World`, with :meth:`World.original` (the report's world,
   the default everywhere) and :meth:`World.for_student` (a seeded variant).

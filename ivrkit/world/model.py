@@ -154,9 +154,11 @@ class World:
         task 2.1's joint signals, the target's path, the box's path, option 4.1's joint 1, the
         light and the ten configurations, each from the ranges of :mod:`ivrkit.world.draw`
         (chosen to keep the assignment's character: joints swinging 60–100 % of their limits
-        in 12–40 s from q = 0, a target circling about 4 m above the shoulder and leaving the
-        workspace for part of its 20–40 s period, a box that links 2/3 pass close to, a light
-        sweeping within 0.05–0.8 every 6–20 s, a table like the report's). A part that breaks
+        in 12–40 s from q = 0, q3 through ±π/2 and option 4.1's q1 through ±π in the first
+        30 s, a sphere hidden behind the arm at some moment, a target circling about 4 m
+        above the shoulder and leaving the workspace for part of its 20–40 s period, a box
+        that links 2/3 pass through without avoidance and clear with it, a light sweeping
+        within 0.05–0.8 every 6–20 s, a table like the report's). A part that breaks
         one of :func:`ivrkit.world.invariants.world_invariants` is drawn again from the same
         generator (a box that no draw fits, with a new target; a target the arm's motion always
         covers, with new signals), so every world returned
