@@ -1,5 +1,6 @@
 """Per-student worlds: seeded and deterministic, the original reproduced, every invariant held,
-avoidance that matters in the real loop, and the reference vision working in each world."""
+and the reference vision working in each world (avoidance that matters in the real loop, with
+vision, is tests/test_world_problems.py's)."""
 
 import functools
 
@@ -8,15 +9,11 @@ import pytest
 
 import ivrkit
 from ivrkit import trajectories, vision
-from ivrkit.control import follow_target
-from ivrkit.world import REPORT_CONFIGURATIONS, World, invariants
+from ivrkit.world import REPORT_CONFIGURATIONS, World
 
 COURSE = "ivr-test"
 #: The worlds every invariant is checked in (parametrised, so pytest-xdist can split them).
 STUDENTS = [f"s{2000000 + k}" for k in range(20)]
-#: The subset also run through the real pybullet loop observing the truth (with vision, the
-#: worlds of tests/test_world_problems.py).
-LOOP_STUDENTS = STUDENTS[:4]
 
 
 @functools.lru_cache(maxsize=None)
@@ -99,29 +96,6 @@ def test_every_invariant_holds_in_a_generated_world(student_id):
     world = world_of(student_id)
     broken = [i for i in world.check() if not i.holds]
     assert broken == [], f"{world}: expected every invariant to hold, got {broken}"
-
-
-@pytest.mark.parametrize("student_id", LOOP_STUDENTS)
-def test_the_null_space_moves_the_arm_away_from_the_box_in_the_real_loop(student_id):
-    world = world_of(student_id)
-    runs = {}
-    for nullspace in (False, True):
-        with ivrkit.Sim(image_size=32, world=world) as sim:
-            runs[nullspace] = follow_target(
-                sim, invariants.APPROACH_WINDOW[1], nullspace=nullspace, keep_out=0.0,
-                observe=lambda images, cameras, sim=sim: sim.truth(), progress=False)
-    window = runs[False].t >= invariants.APPROACH_WINDOW[0] - 1e-9
-    links = {ns: min(float(np.min(run.part_clearances()[name][window]))
-                     for name in ("link2", "green", "link3")) for ns, run in runs.items()}
-    assert links[False] <= invariants.CLOSE_APPROACH, (
-        f"{world}: expected links 2/3 within {invariants.CLOSE_APPROACH} m of the box, got "
-        f"{links[False]}")
-    assert links[True] - links[False] >= invariants.NULLSPACE_GAIN, (
-        f"{world}: expected the null space to add >= {invariants.NULLSPACE_GAIN} m to links "
-        f"2/3's closest approach, got {links[False]:.3f} -> {links[True]:.3f} m")
-    tracking = {ns: run.rms_tracking_error(after=3.0) for ns, run in runs.items()}
-    assert tracking[True] <= tracking[False] + invariants.TRACKING_SLACK, (
-        f"{world}: expected tracking within {invariants.TRACKING_SLACK} m, got {tracking}")
 
 
 @pytest.mark.parametrize("student_id", ["original"] + STUDENTS)

@@ -151,7 +151,7 @@ def _measure_world(world, vision_seconds, vision_rate, control_seconds, *, with_
 def _links_run(world, seconds, nullspace, *, truth, progress):
     """Links 2/3's closest approach to the box over the approach window (m) and the tracking
     RMS above the floor after 3 s (m), of one ``follow_target`` run: observing the simulator's
-    truth at 32 px, or the kit's vision at 800 px."""
+    truth at 32 px, or the kit's vision at 800 px (a run shorter than either keeps its end)."""
     with Sim(image_size=32 if truth else 800, world=world) as sim:
         observe = (lambda images, cameras: sim.truth()) if truth else None
         run = follow_target(sim, seconds, nullspace=nullspace, keep_out=0.0, observe=observe,
@@ -159,4 +159,4 @@ def _links_run(world, seconds, nullspace, *, truth, progress):
     late = run.t >= min(invariants.APPROACH_WINDOW[0], float(run.t[-1])) - 1e-9
     parts = run.part_clearances()
     links = min(float(np.min(parts[name][late])) for name in LINK_PARTS)
-    return links, run.rms_tracking_error(after=3.0)
+    return links, run.rms_tracking_error(after=min(3.0, float(run.t[-1])))
