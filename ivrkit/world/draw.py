@@ -135,7 +135,7 @@ def draw_target(rng, signals=None):
     -------
     Orbit or None
         Redrawn until the target's own path invariants hold (in the images, off the floor and
-        the base, out of reach for 5–50 % of its period) and, given ``signals``, it stays in
+        the base, out of reach for 5–50 % of its period, starting 0.5 m off the x–z plane) and, given ``signals``, it stays in
         view; None if :data:`TARGET_DRAWS` draws fail (the arm's motion covers every place
         tried: the caller draws new signals).
 
@@ -144,7 +144,7 @@ def draw_target(rng, signals=None):
     """
     def check(orbit):
         found = [i for i in invariants.path_invariants(orbit, orbit)
-                 if i.name.startswith("target:")]
+                 if i.name.startswith("target:")] + invariants.start_invariants(orbit)
         if signals is not None and all(i.holds for i in found):
             found += invariants.occlusion_invariants(signals, orbit)
         return found

@@ -68,6 +68,12 @@ SINGULAR_SECONDS = 30.0
 JOINT1_SECONDS = 30.0
 #: Pixels between an object's outline and the image's edge (800 px images).
 IMAGE_MARGIN = 40.0
+#: How far off the x–z plane the target starts, at least, m. The arm starts upright (q = 0),
+#: where joints 2 and 4 both turn about x: the target's side of that plane decides which way
+#: the elbow first bends, and near it the kit's controller and the predictor can bend
+#: opposite ways (one world of 31 measured, the target 0.19 m off: the predicted approach
+#: -0.20 m, the real +0.34 m).
+START_OFFSET = 0.5
 #: Fraction of the target's period it spends out of reach: (at least, at most; the report's
 #: target is out of reach 45 % of the time).
 UNREACHABLE = (0.05, 0.5)
@@ -280,6 +286,18 @@ def _distance_to_link1(points):
     return np.linalg.norm(points - np.column_stack([np.zeros((len(z), 2)), z]), axis=1)
 
 
+def start_invariants(target):
+    """Whether the target's start decides which way the arm's elbow first bends.
+
+    >>> from ivrkit.world import World
+    >>> start_invariants(World.original().target_position)   # the report's starts on the plane
+    [Invariant(target: starts off the x-z plane (the elbow's first bend): 0 >= 0.5 m, margin -0.5)]
+    """
+    offset = abs(float(np.asarray(target(0.0))[1]))
+    return [Invariant("target: starts off the x-z plane (the elbow's first bend)", offset,
+                      START_OFFSET, True, "m")]
+
+
 def light_invariants(light):
     """The light sweep's range and period.
 
@@ -443,16 +461,17 @@ def world_invariants(world):
     -------
     list of Invariant
         Those of :func:`signal_invariants` (both signals), :func:`hiding_invariants`,
-        :func:`path_invariants`, :func:`occlusion_invariants`, :func:`avoidance_invariants`,
-        :func:`configuration_invariants` and :func:`light_invariants`. The report's world
-        breaks five: its arm dips under the
-        base disc's plane, covers 41 % of the target in one camera at a time, and its box
-        never comes near the arm.
+        :func:`path_invariants`, :func:`start_invariants`, :func:`occlusion_invariants`,
+        :func:`avoidance_invariants`, :func:`configuration_invariants` and
+        :func:`light_invariants`. The report's world breaks six: its target starts on the x–z
+        plane, its arm dips under the base disc's plane, covers 41 % of the target in one
+        camera at a time, and its box never comes near the arm.
 
     >>> from ivrkit.world import World
     >>> [i.name for i in world_invariants(World.original()) if not i.holds]  # doctest: +NORMALIZE_WHITESPACE
     ['sinusoidal_joints: lowest sphere above the floor',
      'joint1_moving: lowest sphere above the floor',
+     "target: starts off the x-z plane (the elbow's first bend)",
      "target: least visible in either camera, task 2.1's motion",
      "box: links 2/3's closest approach, no avoidance (predicted)",
      'box: closest approach added by the null space (predicted)']
@@ -461,6 +480,7 @@ def world_invariants(world):
             + signal_invariants(world.joint1_moving, "joint1_moving")
             + hiding_invariants(world.sinusoidal_joints)
             + path_invariants(world.target_position, world.box_position)
+            + start_invariants(world.target_position)
             + occlusion_invariants(world.sinusoidal_joints, world.target_position)
             + avoidance_invariants(world.target_position, world.box_position)
             + configuration_invariants(world.configurations, world.target_position)

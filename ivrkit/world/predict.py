@@ -77,7 +77,7 @@ class KinematicRun:
 
 
 def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, kp=2.5,
-                     swing_rate=SWING_RATE):
+                     swing_rate=SWING_RATE, start=(0.0, 0.0, 0.0, 0.0)):
     """Follow ``target`` from q = 0 with pybullet's inverse kinematics; measure the clearance.
 
     At each tick :math:`t_k` the end effector's goal is where the target goes next, less what
@@ -108,6 +108,8 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
         How fast a miss decays.
     swing_rate : float, > 0, rad/s
         :math:`\\omega`, the fastest the elbow swings.
+    start : (4,) float, radians
+        Where the arm starts (the loops' ``q_start``).
 
     Returns
     -------
@@ -132,7 +134,7 @@ def kinematic_follow(target, box, *, seconds=20.0, nullspace=False, rate=10.0, k
     goals = np.asarray(target(np.append(t, t[-1] + dt)), dtype=float)
     boxes = np.asarray(box(t), dtype=float)
     decay = np.exp(-kp * dt)
-    q = np.zeros(4)
+    q = np.asarray(start, dtype=float).reshape(4)
     rows = []
     seen = False
     for k in range(len(t)):
