@@ -82,11 +82,17 @@ CLOSE_APPROACH = 0.3
 #: What the null-space term must add to that closest approach, at least, m.
 NULLSPACE_GAIN = 0.3
 #: The bounds the prediction (:func:`avoidance_invariants`) is held to, m: tighter than the real
-#: loop's by more than the predictor's worst disagreement with it, with vision at 800 px
-#: (measured over 40 worlds, links 2/3's closest approach 0.11 m nearer in the prediction at
-#: most, the gain 0.21 m larger at most; docs/worlds.md).
+#: loop's by more than the predictor's usual disagreement with it, with vision at 800 px (over
+#: 40 worlds of a fresh course, links 2/3's real closest approach at most 0.23 m further than
+#: predicted and the real gain at most 0.31 m below; one world in 52 measured misses by 0.64 m,
+#: docs/worlds.md).
 PREDICTED_APPROACH = CLOSE_APPROACH - 0.25
 PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
+#: Within :data:`LIMIT_WINDOW` seconds of the predicted closest approach, joints 2–4 stay this
+#: far from their limits, rad: where one is at its limit (the elbow, the target out of reach)
+#: the real arm, its motor saturated, lags the predicted one (one world of 52 measured: 0.64 m).
+LIMIT_CLEARANCE = 0.05
+LIMIT_WINDOW = 1.0
 #: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
 TRACKING_SLACK = 0.05
 #: The time span whose closest approach counts, s: after the arm has caught the target and
@@ -320,7 +326,8 @@ def avoidance_invariants(target, box, *, plain=None):
     within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor): in the real
     loop, with vision. The prediction is held to the bounds with margins
     (:data:`PREDICTED_APPROACH`, :data:`PREDICTED_GAIN`) that cover its measured disagreement
-    with the real loop.
+    with the real loop, and only where it can be trusted: no joint at its limit as links 2/3
+    pass the box (:data:`LIMIT_CLEARANCE`).
 
     Parameters
     ----------
@@ -335,15 +342,20 @@ def avoidance_invariants(target, box, *, plain=None):
     >>> from ivrkit.world import World
     >>> world = World.original()   # the report's box never comes near the arm
     >>> [i.holds for i in avoidance_invariants(world.target_position, world.box_position)]
-    [False, False, True]
+    [False, True, False, True]
     """
     seconds = APPROACH_WINDOW[1]
     plain = predict.rescore(plain or predict.kinematic_follow(target, box, seconds=seconds),
                             target, box)
     window = plain.t >= APPROACH_WINDOW[0] - 1e-9
     closest = float(np.min(plain.link_clearance[window]))
+    at = plain.t[window][np.argmin(plain.link_clearance[window])]
+    near = np.abs(plain.t - at) <= LIMIT_WINDOW
+    off_limits = float(np.min(_LIMITS[1:, 1] - np.abs(plain.q[near][:, 1:])))
     found = [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
-                       PREDICTED_APPROACH, False, "m")]
+                       PREDICTED_APPROACH, False, "m"),
+             Invariant("box: joints 2-4 off their limits where links 2/3 pass it (predicted)",
+                       off_limits, LIMIT_CLEARANCE, True, "rad")]
     avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
     gain = float(np.min(avoiding.link_clearance[window])) - closest
     slack = _rms(avoiding.tracking_error[window]) - _rms(plain.tracking_error[window])
