@@ -82,15 +82,14 @@ CLOSE_APPROACH = 0.3
 #: What the null-space term must add to that closest approach, at least, m.
 NULLSPACE_GAIN = 0.3
 #: The bounds the prediction (:func:`avoidance_invariants`) is held to, m: tighter than the real
-#: loop's by more than the predictor's usual disagreement with it, with vision at 800 px (over
-#: 40 worlds of a fresh course, links 2/3's real closest approach at most 0.23 m further than
-#: predicted and the real gain at most 0.31 m below; one world in 52 measured misses by 0.64 m,
-#: docs/worlds.md).
+#: loop's by the predictor's worst disagreement with it, with vision at 800 px (over 40 worlds
+#: of a fresh course, links 2/3's real closest approach at most 0.31 m further than predicted
+#: and the real gain at most 0.31 m below; docs/worlds.md).
 PREDICTED_APPROACH = CLOSE_APPROACH - 0.25
 PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
 #: Within :data:`LIMIT_WINDOW` seconds of the predicted closest approach, joints 2–4 stay this
 #: far from their limits, rad: where one is at its limit (the elbow, the target out of reach)
-#: the real arm, its motor saturated, lags the predicted one (one world of 52 measured: 0.64 m).
+#: the real arm, its motor saturated, lags the predicted one (a world measured: 0.64 m).
 LIMIT_CLEARANCE = 0.05
 LIMIT_WINDOW = 1.0
 #: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
