@@ -16,7 +16,8 @@ margin by which it keeps it, so tests and the benchmark can assert and print the
 - **target and box** stay inside both 800 px images by :data:`IMAGE_MARGIN` pixels, never
   overlap each other in either image, and stay clear of the floor and the arm's base; the
   target is out of the reachable workspace (:func:`ivrkit.workspace.workspace_distance`) for
-  part of its period, :data:`UNREACHABLE`, no more;
+  part of its period, :data:`UNREACHABLE`, no more, and starts :data:`START_OFFSET` off the
+  x–z plane (:func:`start_invariants`);
 - **avoidance matters**: following the target without avoidance, links 2 and 3 come within
   :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
   least :data:`NULLSPACE_GAIN` to their closest approach and tracks as well. Both are
