@@ -7,9 +7,12 @@ the same generator, so the same seed always ends at the same world (a part that 
 :data:`MAX_DRAWS` times raises a RuntimeError: a bug in the ranges, never met in practice). The
 ranges keep the assignment's character (the report's world is inside or at the edge of each):
 
-- :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2–4 swing 60–100 % of their ±π/2 limits
-  with periods of 12–40 s, starting at q = 0 (phases 0, the known start of option 4.1); option
-  4.1's joint 1 swings 70–100 % of ±π;
+- :data:`JOINT_AMPLITUDES`, :data:`PERIODS`: joints 2 and 4 swing 60–100 % of their ±π/2
+  limits, joint 3 :data:`JOINT3_AMPLITUDES` (97.5–100 %: it passes within 0.05 rad of ±π/2,
+  the singularity notebook 03 is about), with periods of 12–40 s (so both extremes fall in the
+  first 30 s), starting at q = 0 (phases 0, the known start of option 4.1); option 4.1's joint
+  1 swings :data:`JOINT1_AMPLITUDES` (99–100 % of ±π: it passes within 0.05 rad of ±π), and
+  task 2.1's motion must hide a sphere behind another in one camera at some moment;
 - :data:`TARGET_CENTRE`, :data:`TARGET_RADII`, :data:`TARGET_PERIODS`: the target circles a
   centre about 4 m above the shoulder on a tilted ellipse of 2–3 m, in 20–40 s: mostly
   reachable, dipping into the workspace's hollow for part of its period, like the original;
@@ -39,9 +42,11 @@ from ivrkit.world import arm, invariants
 from ivrkit.world.parts import JointSignals, LightSweep, Orbit
 from ivrkit.world.predict import kinematic_follow
 
-#: Joints 2–4's amplitudes as fractions of their limit π/2; option 4.1's joint 1's of π.
+#: Joints 2 and 4's amplitudes as fractions of their limit π/2; joint 3's (near its limit:
+#: within :data:`ivrkit.world.invariants.PASS_WITHIN` of it); option 4.1's joint 1's of π.
 JOINT_AMPLITUDES = (0.6, 1.0)
-JOINT1_AMPLITUDES = (invariants.JOINT1_SWEEP, 1.0)
+JOINT3_AMPLITUDES = (0.975, 1.0)
+JOINT1_AMPLITUDES = (0.99, 1.0)
 #: Joint periods, s.
 PERIODS = invariants.PERIODS
 #: The target's path: centre (x, y, z ranges, m), semi-axes (m), vertical tilt (m), period (s).
@@ -50,11 +55,12 @@ TARGET_RADII = (2.0, 3.0)
 TARGET_TILT = (-1.2, 1.2)
 TARGET_PERIODS = (20.0, 40.0)
 #: When the box meets the arm (s), how far along links 2/3 (0 the shoulder, 1 the elbow,
-#: 2 the end effector), the gap between link and box surfaces there (m) and the box path's
-#: other semi-axis (m).
+#: 2 the end effector), the gap between link and box surfaces there (m; below 0 the link
+#: would pass through the box, so that the real arm, which lags the perfect one and takes
+#: another self-motion, still comes within 0.3 m) and the box path's other semi-axis (m).
 BOX_MEETING = (7.0, 14.0)
 BOX_ALONG = (0.5, 1.4)
-BOX_GAP = (0.0, 0.2)
+BOX_GAP = (-0.15, 0.05)
 BOX_RADII = (0.3, 1.2)
 #: The light's mean, amplitude (at most what keeps it in the invariants' range) and period (s).
 LIGHT_MEANS = (0.3, 0.5)
@@ -81,16 +87,23 @@ def draw_signals(rng):
     Returns
     -------
     JointSignals
-        Redrawn until :func:`ivrkit.world.invariants.signal_invariants` hold.
+        Redrawn until :func:`ivrkit.world.invariants.signal_invariants` and
+        :func:`ivrkit.world.invariants.hiding_invariants` hold.
 
     >>> draw_signals(np.random.default_rng(1)).phases
     (0.0, 0.0, 0.0, 0.0)
     """
-    return _until(rng, _signals, lambda s: invariants.signal_invariants(s, "sinusoidal_joints"))
+    def check(signals):
+        found = invariants.signal_invariants(signals, "sinusoidal_joints")
+        return found + invariants.hiding_invariants(signals) if all(i.holds for i in found) else (
+            found)
+    return _until(rng, _signals, check)
 
 
 def _signals(rng):
-    amplitudes = _HALF_PI * rng.uniform(*JOINT_AMPLITUDES, 3) * rng.choice([-1.0, 1.0], 3)
+    fractions = rng.uniform(*JOINT_AMPLITUDES, 3)
+    fractions[1] = rng.uniform(*JOINT3_AMPLITUDES)
+    amplitudes = _HALF_PI * fractions * rng.choice([-1.0, 1.0], 3)
     return JointSignals(_angles((0.0, *amplitudes)), _round((1.0, *rng.uniform(*PERIODS, 3))))
 
 
@@ -122,7 +135,7 @@ def draw_target(rng, signals=None):
     -------
     Orbit or None
         Redrawn until the target's own path invariants hold (in the images, off the floor and
-        the base, out of reach for 5–50 % of its period) and, given ``signals``, it stays in
+        the base, out of reach for 5–50 % of its period, starting 0.5 m off the x–z plane) and, given ``signals``, it stays in
         view; None if :data:`TARGET_DRAWS` draws fail (the arm's motion covers every place
         tried: the caller draws new signals).
 
@@ -131,7 +144,7 @@ def draw_target(rng, signals=None):
     """
     def check(orbit):
         found = [i for i in invariants.path_invariants(orbit, orbit)
-                 if i.name.startswith("target:")]
+                 if i.name.startswith("target:")] + invariants.start_invariants(orbit)
         if signals is not None and all(i.holds for i in found):
             found += invariants.occlusion_invariants(signals, orbit)
         return found

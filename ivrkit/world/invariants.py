@@ -5,17 +5,26 @@ below. Each check is an :class:`Invariant`: a named value, the bound it must kee
 margin by which it keeps it, so tests and the benchmark can assert and print them.
 
 - **joint signals** start at q = 0, keep every sphere at least :data:`FLOOR_MARGIN` above the
-  floor over :data:`SIGNAL_HORIZON` seconds, and have periods in :data:`PERIODS`; option 4.1's
-  joint 1 sweeps at least :data:`JOINT1_SWEEP` of ±π;
+  floor over :data:`SIGNAL_HORIZON` seconds, and have periods in :data:`PERIODS`; in task 2.1's
+  first :data:`SINGULAR_SECONDS`, q3 comes within :data:`PASS_WITHIN` of +π/2 and of −π/2 (the
+  singularity notebook 03 is about); option 4.1's joint 1 sweeps at least :data:`JOINT1_SWEEP`
+  of ±π and, within notebook 08's :data:`JOINT1_SECONDS`, comes within :data:`PASS_WITHIN` of
+  +π and of −π;
+- **a sphere hides behind another**: in task 2.1's first :data:`OCCLUSION_SECONDS`, at some
+  tick one of the blue, green and red spheres shows at most :data:`HIDDEN` of its disc in one
+  camera, the rest covered by another sphere or a link (:func:`hiding_invariants`);
 - **target and box** stay inside both 800 px images by :data:`IMAGE_MARGIN` pixels, never
   overlap each other in either image, and stay clear of the floor and the arm's base; the
   target is out of the reachable workspace (:func:`ivrkit.workspace.workspace_distance`) for
-  part of its period, :data:`UNREACHABLE`, no more;
+  part of its period, :data:`UNREACHABLE`, no more, and starts :data:`START_OFFSET` off the
+  x–z plane (:func:`start_invariants`);
 - **avoidance matters**: following the target without avoidance, links 2 and 3 come within
   :data:`CLOSE_APPROACH` of the box; the null-space term alone (no shift of the goal) adds at
-  least :data:`NULLSPACE_GAIN` and tracks as well. Both are predicted by
-  :func:`ivrkit.world.predict.kinematic_follow`, pybullet's inverse kinematics on a perfect
-  arm and the true target;
+  least :data:`NULLSPACE_GAIN` to their closest approach and tracks as well. Both are
+  predicted by :func:`ivrkit.world.predict.kinematic_follow` (pybullet's inverse kinematics on
+  a perfect arm, the true target, the box avoided once both cameras see it) and held to the
+  tighter bounds :data:`PREDICTED_APPROACH` and :data:`PREDICTED_GAIN`, so that they hold in
+  the real loop with vision;
 - **the target stays in view**: on task 2.1's motion the arm never covers more than a quarter
   of the target's disc in either camera (:data:`TARGET_VISIBLE`);
 - **configurations** keep every sphere above the floor and each sphere visible, in at least
@@ -52,8 +61,20 @@ SIGNAL_HORIZON = 60.0
 PERIODS = (12.0, 40.0)
 #: Option 4.1's joint 1 amplitude, at least this fraction of π.
 JOINT1_SWEEP = 0.7
+#: How near a joint must come to the angle it passes (q3 to ±π/2, option 4.1's q1 to ±π), rad.
+PASS_WITHIN = 0.05
+#: Task 2.1's seconds in which q3 passes both ±π/2 (notebook 03 records 30 s).
+SINGULAR_SECONDS = 30.0
+#: Option 4.1's seconds in which q1 passes both ±π (notebook 08 records 30 s).
+JOINT1_SECONDS = 30.0
 #: Pixels between an object's outline and the image's edge (800 px images).
 IMAGE_MARGIN = 40.0
+#: How far off the x–z plane the target starts, at least, m. The arm starts upright (q = 0),
+#: where joints 2 and 4 both turn about x: the target's side of that plane decides which way
+#: the elbow first bends, and near it the kit's controller and the predictor can bend
+#: opposite ways (one world of 31 measured, the target 0.19 m off: the predicted approach
+#: -0.20 m, the real +0.34 m).
+START_OFFSET = 0.5
 #: Fraction of the target's period it spends out of reach: (at least, at most; the report's
 #: target is out of reach 45 % of the time).
 UNREACHABLE = (0.05, 0.5)
@@ -61,6 +82,17 @@ UNREACHABLE = (0.05, 0.5)
 CLOSE_APPROACH = 0.3
 #: What the null-space term must add to that closest approach, at least, m.
 NULLSPACE_GAIN = 0.3
+#: The bounds the prediction (:func:`avoidance_invariants`) is held to, m: tighter than the real
+#: loop's by the predictor's worst disagreement with it, with vision at 800 px (over 40 worlds
+#: of a fresh course, links 2/3's real closest approach at most 0.31 m further than predicted
+#: and the real gain at most 0.31 m below; docs/worlds.md).
+PREDICTED_APPROACH = CLOSE_APPROACH - 0.25
+PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
+#: Within :data:`LIMIT_WINDOW` seconds of the predicted closest approach, joints 2–4 stay this
+#: far from their limits, rad: where one is at its limit (the elbow, the target out of reach)
+#: the real arm, its motor saturated, lags the predicted one (a world measured: 0.64 m).
+LIMIT_CLEARANCE = 0.05
+LIMIT_WINDOW = 1.0
 #: The null-space run's tracking error above the floor may exceed the plain run's by this, m.
 TRACKING_SLACK = 0.05
 #: The time span whose closest approach counts, s: after the arm has caught the target and
@@ -75,6 +107,9 @@ VISIBLE = 0.3
 #: :data:`OCCLUSION_SECONDS` of task 2.1's motion.
 TARGET_VISIBLE = 0.75
 OCCLUSION_SECONDS = 30.0
+#: At some tick of task 2.1's first :data:`OCCLUSION_SECONDS`, some sphere (blue, green or
+#: red) shows at most this fraction of its disc in one camera: mostly hidden.
+HIDDEN = 0.5
 #: The light's coefficient stays within this, and its period within :data:`LIGHT_PERIODS`, s.
 LIGHT_RANGE = (0.05, 0.8)
 LIGHT_PERIODS = (6.0, 20.0)
@@ -139,12 +174,17 @@ def signal_invariants(signals, name):
     -------
     list of Invariant
         The start at q = 0 (rad), the lowest sphere's bottom over :data:`SIGNAL_HORIZON` (m),
-        the shortest and longest period (s), and for ``"joint1_moving"`` joint 1's amplitude as
-        a fraction of π.
+        the shortest and longest period (s); for ``"sinusoidal_joints"`` how near q3 comes to
+        +π/2 and to −π/2 in :data:`SINGULAR_SECONDS` (rad); for ``"joint1_moving"`` joint 1's
+        amplitude as a fraction of π and how near q1 comes to +π and to −π in
+        :data:`JOINT1_SECONDS` (rad).
 
     >>> from ivrkit.world import World
     >>> [i.holds for i in signal_invariants(World.original().joint1_moving, "joint1_moving")]
-    [True, False, True, True, True]
+    [True, False, True, True, True, True, True]
+    >>> passes = signal_invariants(World.original().sinusoidal_joints, "sinusoidal_joints")[4:]
+    >>> [(i.name, i.value) for i in passes]   # the report's q3 reaches ±π/2 at 9 s and 27 s
+    [('sinusoidal_joints: q3 comes near +π/2', 0.0), ('sinusoidal_joints: q3 comes near -π/2', 0.0)]
     """
     t = np.arange(0.0, SIGNAL_HORIZON, 0.05)
     lowest = float(np.min(_sphere_heights(signals(t))))
@@ -156,10 +196,22 @@ def signal_invariants(signals, name):
         Invariant(f"{name}: shortest period", min(moving), PERIODS[0], True, "s"),
         Invariant(f"{name}: longest period", max(moving), PERIODS[1], False, "s"),
     ]
+    if name == "sinusoidal_joints":
+        found += _passes(signals, name, 2, np.pi / 2, "π/2", SINGULAR_SECONDS)
     if name == "joint1_moving":
         found.append(Invariant(f"{name}: joint 1's sweep, fraction of π",
                                abs(signals.amplitudes[0]) / np.pi, JOINT1_SWEEP, True))
+        found += _passes(signals, name, 0, np.pi, "π", JOINT1_SECONDS)
     return found
+
+
+def _passes(signals, name, joint, angle, label, seconds):
+    """How near joint ``joint`` comes to ``+angle`` and to ``-angle`` in ``seconds`` (rad)."""
+    q = signals(np.linspace(0.0, seconds, int(seconds * 100) + 1))[:, joint]
+    return [Invariant(f"{name}: q{joint + 1} comes near {sign}{label}",
+                      round(float(np.min(np.abs(q - side * angle))), 12), PASS_WITHIN, False,
+                      "rad")
+            for sign, side in (("+", 1.0), ("-", -1.0))]
 
 
 def _sphere_heights(q):
@@ -240,6 +292,18 @@ def _distance_to_link1(points):
     return np.linalg.norm(points - np.column_stack([np.zeros((len(z), 2)), z]), axis=1)
 
 
+def start_invariants(target):
+    """Whether the target's start decides which way the arm's elbow first bends.
+
+    >>> from ivrkit.world import World
+    >>> start_invariants(World.original().target_position)   # the report's starts on the plane
+    [Invariant(target: starts off the x-z plane (the elbow's first bend): 0 >= 0.5 m, margin -0.5)]
+    """
+    offset = abs(float(np.asarray(target(0.0))[1]))
+    return [Invariant("target: starts off the x-z plane (the elbow's first bend)", offset,
+                      START_OFFSET, True, "m")]
+
+
 def light_invariants(light):
     """The light sweep's range and period.
 
@@ -258,8 +322,12 @@ def avoidance_invariants(target, box, *, plain=None):
 
     Over :data:`APPROACH_WINDOW`, following the target without avoidance must bring links 2
     or 3 within :data:`CLOSE_APPROACH` of the box, and the null-space term alone (goal = the
-    target) must add at least :data:`NULLSPACE_GAIN` to the arm's closest approach, tracking
-    within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor).
+    target) must add at least :data:`NULLSPACE_GAIN` to links 2/3's closest approach, tracking
+    within :data:`TRACKING_SLACK` of the plain run (RMS above the workspace floor): in the real
+    loop, with vision. The prediction is held to the bounds with margins
+    (:data:`PREDICTED_APPROACH`, :data:`PREDICTED_GAIN`) that cover its measured disagreement
+    with the real loop, and only where it can be trusted: no joint at its limit as links 2/3
+    pass the box (:data:`LIMIT_CLEARANCE`).
 
     Parameters
     ----------
@@ -274,22 +342,27 @@ def avoidance_invariants(target, box, *, plain=None):
     >>> from ivrkit.world import World
     >>> world = World.original()   # the report's box never comes near the arm
     >>> [i.holds for i in avoidance_invariants(world.target_position, world.box_position)]
-    [False, False, True]
+    [False, True, False, True]
     """
     seconds = APPROACH_WINDOW[1]
     plain = predict.rescore(plain or predict.kinematic_follow(target, box, seconds=seconds),
                             target, box)
-    avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
     window = plain.t >= APPROACH_WINDOW[0] - 1e-9
     closest = float(np.min(plain.link_clearance[window]))
-    gain = float(np.min(avoiding.clearance[window]) - np.min(plain.clearance[window]))
+    at = plain.t[window][np.argmin(plain.link_clearance[window])]
+    near = np.abs(plain.t - at) <= LIMIT_WINDOW
+    off_limits = float(np.min(_LIMITS[1:, 1] - np.abs(plain.q[near][:, 1:])))
+    found = [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
+                       PREDICTED_APPROACH, False, "m"),
+             Invariant("box: joints 2-4 off their limits where links 2/3 pass it (predicted)",
+                       off_limits, LIMIT_CLEARANCE, True, "rad")]
+    avoiding = predict.kinematic_follow(target, box, seconds=seconds, nullspace=True)
+    gain = float(np.min(avoiding.link_clearance[window])) - closest
     slack = _rms(avoiding.tracking_error[window]) - _rms(plain.tracking_error[window])
-    return [Invariant("box: links 2/3's closest approach, no avoidance (predicted)", closest,
-                      CLOSE_APPROACH, False, "m"),
-            Invariant("box: closest approach added by the null space (predicted)", gain,
-                      NULLSPACE_GAIN, True, "m"),
-            Invariant("box: null space's extra tracking error (predicted)", slack,
-                      TRACKING_SLACK, False, "m")]
+    return found + [Invariant("box: closest approach added by the null space (predicted)",
+                              gain, PREDICTED_GAIN, True, "m"),
+                    Invariant("box: null space's extra tracking error (predicted)", slack,
+                              TRACKING_SLACK, False, "m")]
 
 
 def _rms(values):
@@ -363,6 +436,32 @@ def occlusion_invariants(signals, target):
                       TARGET_VISIBLE, True)]
 
 
+def hiding_invariants(signals):
+    """Whether, on task 2.1's motion, a sphere hides behind another sphere or a link.
+
+    Over :data:`OCCLUSION_SECONDS` (every 0.25 s), the least any of the blue, green and red
+    spheres shows of its disc in one camera (ray-cast against the arm's spheres and links,
+    :func:`ivrkit.world.visibility.hidden_fraction`) must be at most :data:`HIDDEN`: at some
+    moment the vision pipeline must cope with a sphere it can barely see.
+
+    Parameters
+    ----------
+    signals : ivrkit.world.JointSignals
+
+    Returns
+    -------
+    list of Invariant
+
+    >>> from ivrkit.world import World
+    >>> hiding_invariants(World.original().sinusoidal_joints)[0].holds   # at 29.5 s, 11 % shows
+    True
+    """
+    t = np.arange(0.0, OCCLUSION_SECONDS + 1e-9, 0.25)
+    least = float(np.min(visibility.hidden_fraction(signals(t))))
+    return [Invariant("sinusoidal_joints: a sphere mostly hidden in one camera", least, HIDDEN,
+                      False)]
+
+
 def world_invariants(world):
     """Every invariant of a world, named, with its value, bound and margin.
 
@@ -373,23 +472,27 @@ def world_invariants(world):
     Returns
     -------
     list of Invariant
-        Those of :func:`signal_invariants` (both signals), :func:`path_invariants`,
-        :func:`occlusion_invariants`, :func:`avoidance_invariants`,
-        :func:`configuration_invariants` and :func:`light_invariants`. The report's world breaks five: its arm dips under the
-        base disc's plane, covers 41 % of the target in one camera at a time, and its box
-        never comes near the arm.
+        Those of :func:`signal_invariants` (both signals), :func:`hiding_invariants`,
+        :func:`path_invariants`, :func:`start_invariants`, :func:`occlusion_invariants`,
+        :func:`avoidance_invariants`, :func:`configuration_invariants` and
+        :func:`light_invariants`. The report's world breaks six: its target starts on the x–z
+        plane, its arm dips under the base disc's plane, covers 41 % of the target in one
+        camera at a time, and its box never comes near the arm.
 
     >>> from ivrkit.world import World
     >>> [i.name for i in world_invariants(World.original()) if not i.holds]  # doctest: +NORMALIZE_WHITESPACE
     ['sinusoidal_joints: lowest sphere above the floor',
      'joint1_moving: lowest sphere above the floor',
+     "target: starts off the x-z plane (the elbow's first bend)",
      "target: least visible in either camera, task 2.1's motion",
      "box: links 2/3's closest approach, no avoidance (predicted)",
      'box: closest approach added by the null space (predicted)']
     """
     return (signal_invariants(world.sinusoidal_joints, "sinusoidal_joints")
             + signal_invariants(world.joint1_moving, "joint1_moving")
+            + hiding_invariants(world.sinusoidal_joints)
             + path_invariants(world.target_position, world.box_position)
+            + start_invariants(world.target_position)
             + occlusion_invariants(world.sinusoidal_joints, world.target_position)
             + avoidance_invariants(world.target_position, world.box_position)
             + configuration_invariants(world.configurations, world.target_position)
