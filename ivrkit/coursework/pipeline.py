@@ -1,17 +1,20 @@
-"""The student's stages joined into the loop: images -> 3-D spheres -> joint angles, tick by tick.
+"""The student's stages joined into the loop: images -> 3-D positions -> joint angles or control.
 
 Notebook 03 draws figures 1–3 from the student's whole pipeline: their ``locate_spheres``
-(notebook 02, loaded with :func:`ivrkit.coursework.student_stage`, or the kit's in its place)
-and their ``joint_angles``. :func:`joint_angle_observer` makes the two one ``observe=`` for
-:func:`ivrkit.recorder.record_motion`, passing each tick's estimate to the next as
+(notebook 02, loaded with :func:`ivrkit.coursework.student_stage`, or the simulator's in its
+place) and their ``joint_angles``. :func:`joint_angle_observer` makes the two one ``observe=``
+for :func:`ivrkit.recorder.record_motion`, passing each tick's estimate to the next as
 ``previous``, and :func:`located_spheres` gives the recorded sphere positions back tick by tick
-in the form the stages take (``dict colour -> (3,) or None``).
+in the form the stages take (``dict colour -> (3,) or None``). Notebooks 06 and 07 close the
+loop on the student's vision: :func:`vision_stage` is the ``observe=`` of
+:func:`ivrkit.loop.follow_target` made of their ``locate_spheres`` (02) and ``locate_target``
+(04).
 
 >>> import ivrkit
->>> from ivrkit import vision
+>>> from ivrkit import standins
 >>> from ivrkit.recorder import record_motion
->>> observe = joint_angle_observer(vision.locate_spheres, vision.joint_angles)
->>> with ivrkit.Sim(image_size=400) as sim:
+>>> with ivrkit.Sim(image_size=32) as sim:
+...     observe = joint_angle_observer(standins.sphere_positions(sim), standins.joint_angles(sim))
 ...     recording = record_motion(sim, 0.3, observe=observe, progress=False)
 >>> sorted(recording.observed)
 ['blue', 'green', 'joints', 'red', 'yellow']
@@ -21,7 +24,8 @@ in the form the stages take (``dict colour -> (3,) or None``).
 
 import numpy as np
 
-from ivrkit import geometry
+from ivrkit import geometry, loop, standins
+from ivrkit.coursework.stages import student_stage
 
 
 def joint_angle_observer(locate_spheres, joint_angles):
@@ -34,10 +38,10 @@ def joint_angle_observer(locate_spheres, joint_angles):
     Parameters
     ----------
     locate_spheres : callable (images, cameras) -> dict str -> (3,) float or None
-        As :func:`ivrkit.vision.locate_spheres` (or the student's, or a
-        :class:`ivrkit.coursework.Stage`).
+        As notebook 02's ``locate_spheres`` (the student's :class:`ivrkit.coursework.Stage`,
+        or a stand-in of :mod:`ivrkit.standins`).
     joint_angles : callable (spheres, *, previous) -> (3,) float, radians
-        As :func:`ivrkit.vision.joint_angles`.
+        As notebook 03's ``joint_angles``.
 
     Returns
     -------
@@ -52,9 +56,8 @@ def joint_angle_observer(locate_spheres, joint_angles):
         If a stage is not callable. What a stage raises while the loop runs is not caught:
         the traceback points at the student's code.
 
-    >>> from ivrkit import vision
-    >>> observe = joint_angle_observer(vision.locate_spheres, vision.joint_angles)
-    >>> callable(observe)
+    >>> observe = joint_angle_observer(lambda images, cameras: {}, lambda spheres, previous: None)
+    >>> observe(None, None)["joints"] is None
     True
     """
     for name, stage in (("locate_spheres", locate_spheres), ("joint_angles", joint_angles)):
@@ -126,3 +129,42 @@ def located_spheres(recording):
              else recording.observed[colour][tick].copy() for colour in geometry.SPHERE_COLOURS}
             for tick in range(ticks)]
 
+
+
+def vision_stage(sim, *, folder=None):
+    """The ``observe=`` of :func:`ivrkit.loop.follow_target` made of the student's vision.
+
+    The end effector (the red sphere) from their ``locate_spheres`` of notebook 02, the target
+    from their ``locate_target`` of notebook 04 (with their ``closest_point`` of 02 inside it),
+    each loaded with :func:`ivrkit.coursework.student_stage` in ``sim``'s world, or the
+    simulator's where theirs is missing or unfinished; the box's position is the simulator's
+    (no notebook locates it). The stage's ``label`` says whose each one is.
+
+    Parameters
+    ----------
+    sim : ivrkit.Sim
+        The simulator the loop runs in: the stand-ins read its truth, and the student's
+        notebooks run in its world.
+    folder : str or pathlib.Path, optional
+        Where to look for the notebooks (:func:`ivrkit.coursework.student_stage`'s).
+
+    Returns
+    -------
+    ivrkit.loop.Observer
+
+    >>> import ivrkit
+    >>> with ivrkit.Sim(image_size=32) as sim:
+    ...     observe = vision_stage(sim, folder="/")
+    >>> observe.label.split(", ")   # no notebooks in "/": the simulator's stand in for each
+    ["the simulator's sphere positions", "the simulator's target position", "the simulator's box position"]
+    """
+    world = sim.world
+    closest_point = student_stage("02_reconstruction", "closest_point", folder=folder,
+                                  reference=standins.ray_target(sim), world=world)
+    return loop.observe_with(
+        student_stage("02_reconstruction", "locate_spheres", folder=folder,
+                      reference=standins.sphere_positions(sim), world=world),
+        student_stage("04_target_detection", "locate_target", folder=folder,
+                      reference=standins.target_position(sim), world=world,
+                      uses={"closest_point": closest_point}),
+        standins.box_position(sim))
