@@ -155,7 +155,8 @@ def triangulate(uv1, uv2, cam1, cam2):
 
     >>> from ivrkit.camera import default_cameras
     >>> cam1, cam2 = default_cameras()
-    >>> triangulate([399.5, 399.5], [399.5, 399.5], cam1, cam2)   # both image centres
+    >>> point = triangulate([399.5, 399.5], [399.5, 399.5], cam1, cam2)   # both image centres
+    >>> point.round(9) + 0.0   # to a nanometre (and no -0.)
     array([0. , 0. , 5.5])
     """
     for name, cam in (("cam1", cam1), ("cam2", cam2)):

@@ -25,7 +25,8 @@ line. :func:`find_black_spheres` keeps a maximum as a disc where
 
 then refines each disc by a circle fit (:func:`ivrkit.vision.detection.fit_circle`) to the
 silhouette's outline near it, leaving out the outline against the orange target and box, which
-may hide part of it. Which sphere each disc is, one image cannot say:
+may hide part of it. A dark piece the orange cuts off (a link's end beside the box) can pass
+for a disc: it may as well be a sphere behind the box, and one image cannot tell them apart. Which sphere each disc is, one image cannot say:
 :func:`ivrkit.vision.black.locate_black_spheres` names them in 3-D.
 
 Conventions: images ``(H, W, 3) uint8`` RGB; pixels ``uv`` with u to the right, v down, pixel

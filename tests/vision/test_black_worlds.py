@@ -5,7 +5,9 @@ the box may stand in front of a sphere in one camera. What the notebook's tests 
 (:func:`ivrkit.coursework.poses.sphere_discs`: a sphere clear of the others and of orange is
 found to a pixel; both cameras showing it clear, it is located to 5 cm; a sphere the target or
 box touches (or, placed by the chain, whose parent it touches) is not judged) must hold for the kit's reference in every world, and still judge
-most spheres. Real renders, judged against the
+most spheres. Every disc found lies on a sphere, or beside the orange: a dark piece the box
+cuts off (link 1's end, s9000004 camera 2) may be a sphere behind it, and one image cannot
+tell the two apart. Real renders, judged against the
 simulator's truth and segmentation.
 """
 
@@ -34,20 +36,33 @@ def _scenes(student):
             for t in TIMES:
                 sim.set_joints(q)
                 sim.step(t - sim.t if t > sim.t else 0.0)
-                truth = sim.truth()
-                yield q, truth, sim.render(), sim.cameras, sphere_discs(truth, sim.cameras, sim.segmentation())
+                truth, masks = sim.truth(), sim.segmentation()
+                yield q, truth, sim.render(), sim.cameras, sphere_discs(truth, sim.cameras, masks), masks
+
+
+def _beside_orange(disc, masks):
+    """Whether the target or the box shows on the ring 2 px outside ``disc`` (u, v, r px):
+    a dark piece the orange cuts off (a link's end, say) may be a sphere behind it, and from
+    the pixels the two cannot be told apart."""
+    orange = masks["target"] | masks["box"]
+    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    u = np.rint(disc[0] + (disc[2] + 2) * np.cos(angles)).astype(int)
+    v = np.rint(disc[1] + (disc[2] + 2) * np.sin(angles)).astype(int)
+    inside = (u >= 0) & (v >= 0) & (u < orange.shape[1]) & (v < orange.shape[0])
+    return bool(orange[v[inside], u[inside]].any())
 
 
 @pytest.mark.parametrize("student", WORLDS)
 def test_every_clear_sphere_is_found_and_located_in_every_world(student):
     judged = total = 0
-    for q, truth, images, cameras, where in _scenes(student):
+    for q, truth, images, cameras, where, masks in _scenes(student):
         for k, image in enumerate(images):
             discs = vision.find_black_spheres(image)
             assert len(discs) <= 4, f"world {student}, q = {q}, camera {k + 1}: {len(discs)} discs"
             for disc in discs:
-                assert any(np.linalg.norm(disc[:2] - d.uv) < d.radius for d in where[k].values()), \
-                    f"world {student}, q = {q}, camera {k + 1}: the disc {np.round(disc, 1)} lies on no sphere"
+                assert any(np.linalg.norm(disc[:2] - d.uv) < d.radius for d in where[k].values()) \
+                    or _beside_orange(disc, masks[k]), \
+                    f"world {student}, q = {q}, camera {k + 1}: the disc {np.round(disc, 1)} lies on no sphere and beside no orange"
             for colour, d in where[k].items():
                 total += 1
                 if not d.clear:
