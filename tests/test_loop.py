@@ -115,3 +115,39 @@ def test_a_forward_kinematics_that_returns_no_position_is_named():
     with ivrkit.Sim(image_size=32) as sim, pytest.raises(
             ValueError, match=r"forward_kinematics \(your <lambda>|forward_kinematics \(your lambda\)"):
         loop.follow_target(sim, 0.2, forward_kinematics=lambda q: q[:2], progress=False)
+
+
+def _feed(track, estimates, t0=0.0, dt=0.1):
+    """The positions a track gives for ``estimates`` (x only, or None), one tick each."""
+    used = []
+    for k, x in enumerate(estimates):
+        estimate = None if x is None else np.array([x, 0.0, 0.0])
+        position = track.update(t0 + k * dt, estimate)
+        used.append(None if position is None else float(position[0]))
+    return used
+
+
+def test_a_track_sets_a_stray_estimate_aside_and_follows_on():
+    track = loop.Track(window=5, gate=0.2, patience=3)
+    used = _feed(track, [0.0, 0.1, 0.2, 0.3, 1.5, 0.5, 0.6])   # moving at 1 m/s, one stray
+    assert used[4] == pytest.approx(0.4), f"expected the stray set aside for the line's 0.4, got {used}"
+    assert used[5:] == pytest.approx([0.5, 0.6]), f"expected the track to follow on, got {used}"
+
+
+def test_a_track_that_went_wrong_starts_again_where_two_estimates_agree():
+    # The object is really at 3.0 from the fourth tick (the track had it wrong before): after
+    # `patience` estimates set aside, the first that agrees with the one before it starts the
+    # track again, with nothing of the old line in it.
+    track = loop.Track(window=5, gate=0.2, patience=3)
+    used = _feed(track, [0.0, 0.1, 0.2] + [3.0] * 8)
+    assert used[3:6] == pytest.approx([0.3, 0.4, 0.5]), f"expected 3 set aside, got {used}"
+    assert used[6:] == pytest.approx([3.0] * 5), f"expected the track to start again at 3.0, got {used}"
+    assert track.velocity() == pytest.approx(np.zeros(3)), "expected no velocity left of the old line"
+
+
+def test_after_patience_a_lone_stray_still_does_not_become_the_track():
+    track = loop.Track(window=5, gate=0.2, patience=2)
+    # Three strays that disagree with each other, then the object where the line says.
+    used = _feed(track, [0.0, 0.1, 0.2, 2.0, -2.0, 4.0, 0.6])
+    assert used[3:6] == pytest.approx([0.3, 0.4, 0.5]), f"expected every stray set aside, got {used}"
+    assert used[6] == pytest.approx(0.6), f"expected the track kept, got {used}"

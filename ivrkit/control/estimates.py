@@ -14,8 +14,9 @@ history predicts the object to be,
 
 (the least-squares line through the last few estimates), and otherwise replaced by the
 prediction. An estimate nearer to where the *other* orange object is predicted is that object
-and is never accepted. After ``patience`` rejections in a row the next estimate is accepted
-if it is not the other object, so a track that went wrong recovers. The same slope :math:`v` is the target velocity
+and is never accepted. After ``patience`` rejections in a row an estimate that agrees (within
+the gate) with the one rejected just before it, and is not the other object, starts the track
+again from itself, so a track that went wrong recovers and a single stray estimate does not. The same slope :math:`v` is the target velocity
 :math:`\\dot x_d` of the control law.
 
 The end effector has a better prediction than its history: forward kinematics of the joint

@@ -47,7 +47,8 @@ class ControlConfig:
         An estimate further than this from its prediction is set aside
         (:mod:`ivrkit.control.estimates`).
     patience : int, >= 0
-        After this many estimates set aside in a row, the next is taken whatever it says.
+        After this many estimates set aside in a row, the next that agrees with the one before
+        it (within ``gate``) starts the track again (:class:`ivrkit.loop.Track`).
     nullspace : bool
         Add the null-space term that moves links 2 and 3 away from the box
         (:func:`ivrkit.control.avoidance_velocity`).

@@ -19,7 +19,11 @@ class Track:
 
     Its prediction is a line through the accepted estimates, with :meth:`velocity` the line's
     slope: here the span's mean velocity (last minus first over the time between them); the
-    reference loop puts its own in (:mod:`ivrkit.control.estimates`).
+    reference loop puts its own in (:mod:`ivrkit.control.estimates`). An estimate further than
+    ``gate`` from the prediction is set aside; after ``patience`` in a row, one that agrees
+    with the estimate set aside just before it (within ``gate``: two looks at the same thing)
+    starts the track again from itself, so a track that went wrong recovers, and a single
+    stray estimate (the arm across the target) never becomes the track.
 
     >>> track = Track(window=5, gate=0.5, patience=3)
     >>> for t in (0.0, 0.1, 0.2):
@@ -34,6 +38,8 @@ class Track:
     times: list = field(default_factory=list)
     points: list = field(default_factory=list)
     misses: int = 0
+    #: The last estimate set aside, ``(t, (3,))``, or None.
+    aside: tuple = None
 
     def velocity(self):
         if len(self.times) < 2:
@@ -59,13 +65,19 @@ class Track:
         predicted = self.predict(t)
         mistaken = (estimate is not None and predicted is not None and rival is not None
                     and np.linalg.norm(estimate - rival) < np.linalg.norm(estimate - predicted))
-        accept = estimate is not None and not mistaken and (
-            predicted is None or np.linalg.norm(estimate - predicted) <= self.gate
-            or self.misses >= self.patience)
-        if not accept:
+        near = estimate is not None and (
+            predicted is None or np.linalg.norm(estimate - predicted) <= self.gate)
+        confirmed = (estimate is not None and self.misses >= self.patience
+                     and self.aside is not None
+                     and np.linalg.norm(estimate - self.aside[1]) <= self.gate)
+        if mistaken or not (near or confirmed):
             self.misses += 1
+            self.aside = None if estimate is None or mistaken else (
+                t, np.asarray(estimate, dtype=float))
             return predicted
-        self.misses = 0
+        if not near:  # confirmed: the old history is what went wrong, start again here
+            self.times, self.points = [], []
+        self.misses, self.aside = 0, None
         self.times.append(t)
         self.points.append(np.asarray(estimate, dtype=float))
         del self.times[:-self.window], self.points[:-self.window]

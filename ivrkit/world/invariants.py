@@ -85,8 +85,10 @@ NULLSPACE_GAIN = 0.3
 #: The bounds the prediction (:func:`avoidance_invariants`) is held to, m: tighter than the real
 #: loop's by the predictor's worst disagreement with it, with vision at 800 px (over 40 worlds
 #: of a fresh course, links 2/3's real closest approach at most 0.31 m further than predicted
-#: and the real gain at most 0.31 m below; docs/worlds.md).
-PREDICTED_APPROACH = CLOSE_APPROACH - 0.25
+#: and the real gain at most 0.31 m below; docs/worlds.md). The approach's bound is 0: the
+#: worlds the real arm passed furthest from the box had predicted approaches just above it
+#: (+0.025 -> +0.21 m, +0.046 -> +0.29 m real, against the bar's 0.3).
+PREDICTED_APPROACH = CLOSE_APPROACH - 0.3
 PREDICTED_GAIN = NULLSPACE_GAIN + 0.3
 #: Within :data:`LIMIT_WINDOW` seconds of the predicted closest approach, joints 2–4 stay this
 #: far from their limits, rad: where one is at its limit (the elbow, the target out of reach)
