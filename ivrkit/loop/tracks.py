@@ -38,8 +38,8 @@ class Track:
     times: list = field(default_factory=list)
     points: list = field(default_factory=list)
     misses: int = 0
-    #: The last estimate set aside, ``(t, (3,))``, or None.
-    aside: tuple = None
+    #: The last estimate set aside, ``(3,)``, or None.
+    aside: np.ndarray = None
 
     def velocity(self):
         if len(self.times) < 2:
@@ -69,11 +69,10 @@ class Track:
             predicted is None or np.linalg.norm(estimate - predicted) <= self.gate)
         confirmed = (estimate is not None and self.misses >= self.patience
                      and self.aside is not None
-                     and np.linalg.norm(estimate - self.aside[1]) <= self.gate)
+                     and np.linalg.norm(estimate - self.aside) <= self.gate)
         if mistaken or not (near or confirmed):
             self.misses += 1
-            self.aside = None if estimate is None or mistaken else (
-                t, np.asarray(estimate, dtype=float))
+            self.aside = None if estimate is None or mistaken else np.asarray(estimate, float)
             return predicted
         if not near:  # confirmed: the old history is what went wrong, start again here
             self.times, self.points = [], []
