@@ -6,11 +6,13 @@ The data flows through the modules in this order::
     simulation)
     -> kinematics, workspace, clearance (SymPy FK and Jacobian; where the arm can reach)
     -> vision/ (pixels -> 3-D positions, joint angles, the target)
-    -> control/ (the closed loop, null space)
+    -> loop/, control/ (the closed loop with stages you plug in; the reference's, null space)
     -> plots/, widgets (display only)
     -> coursework/, grading/, bench/ (notebooks, the instructor's side, measurements)
 
-Each stage imports only the stages before it (a test checks the layers).
+Each stage imports only the stages before it (a test checks the layers). The reference answers
+(kinematics, vision, control, law) and the instructors' tools (grading, bench) are in the
+repository's install only: the student kit holds the rest, which sets the work.
 
 Conventions, used everywhere in the kit:
 
@@ -48,7 +50,7 @@ _SIM_NAMES = {"Sim", "SimConfig", "Truth"}
 
 
 def __getattr__(name):
-    # PEP 562: `ivrkit.vision` and friends load on first access.
+    # PEP 562: subpackages such as `ivrkit.plots` load on first access.
     if name in _SUBMODULES:
         return importlib.import_module(f"ivrkit.{name}")
     if name in _SIM_NAMES:

@@ -2,7 +2,7 @@
 
 The box is an upright ``ivrkit.geometry.BOX_SIZE`` cuboid given by its centre; the arm is the union
 of its four spheres and three link cylinders. Used to measure a run (``Run.clearance``), to
-plot clearances and by the null-space task (:mod:`ivrkit.control.nullspace`). Positions in
+plot clearances and by the reference's null-space task (instructors' install). Positions in
 metres, world frame.
 
 >>> float(box_distance([0.0, 0.0, 2.0], [0.0, 0.0, 0.0]))  # 0.4 above the lid

@@ -12,8 +12,7 @@ centred on the object's projected centre and leaves a margin of white around it.
 The same simulator calls give the same pixels, so running the command again rewrites identical
 files; ``tests/test_templates.py`` checks that against the committed ones.
 
-Images of other sizes use these same two files: vision scales them to the image's size
-(:func:`ivrkit.vision.matching.scaled_templates`).
+Images of other sizes use these same two files: vision scales them to the image's size.
 
 Loading them is :func:`ivrkit.data.load_templates`; this module renders them (it needs the
 simulator, so vision never imports it).

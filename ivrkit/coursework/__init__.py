@@ -1,16 +1,17 @@
 """Coursework: the notebooks' cells, the release step, and the student's ``check_my_work``.
 
+The student side (the student kit holds these):
+
 - :mod:`ivrkit.coursework.cells` — cells in nbgrader's schema and the marker regions in them;
 - :mod:`ivrkit.coursework.release` — solution notebooks to student notebooks
   (``python -m ivrkit release``);
-- :mod:`ivrkit.coursework.refresh` — the outputs nbval checks (``python -m ivrkit refresh``);
 - :mod:`ivrkit.coursework.student` — what the student runs: :func:`check_my_work`;
+- :mod:`ivrkit.coursework.answers` — whether a graded function calls the kit's own answer to
+  its exercise (``check_my_work`` warns before the grader scores it 0);
 - :mod:`ivrkit.coursework.worlds` — the student's world: :func:`student_world` from the
   notebook's ``STUDENT_ID`` and the course;
 - :mod:`ivrkit.coursework.stages` — the student's earlier stages reused by later notebooks
-  (:func:`student_stage`);
-- :mod:`ivrkit.coursework.references` — the kit's stand-ins with the students' signatures, for
-  :func:`student_stage` where the kit's own function differs;
+  (:func:`student_stage`), with the simulator standing in where one is unfinished;
 - :mod:`ivrkit.coursework.scenes` — hard scenes (the arm in front of the target, the box
   touching it) for the notebooks' tests;
 - :mod:`ivrkit.coursework.poses` — the spheres of given joint angles, and poses that hide the
@@ -18,9 +19,14 @@
 - :mod:`ivrkit.coursework.pipeline` — the student's stages joined into the loop
   (:func:`~ivrkit.coursework.pipeline.joint_angle_observer`), for figures 1–3.
 
-This package lists the public names of the first six; the last four work with the vision and
-the simulator, so they are imported where used (``from ivrkit.coursework import scenes``), and
-the instructor's side stays light.
+The instructors' side, in the repository's install and never in the student kit: ``kit``
+(writes the student kit and its wheel), ``refresh`` (the outputs nbval checks, ``python -m
+ivrkit refresh``) and ``references`` (reference answers with the students' signatures, for the
+hidden tests).
+
+This package lists the public names of ``cells``, ``release``, ``stages``, ``worlds`` and
+``student``; the others work with the simulator, so they are imported where used
+(``from ivrkit.coursework import scenes``).
 
 >>> from ivrkit import coursework
 >>> coursework.student_source("x = 1\\n### BEGIN SOLUTION\\nx = 2\\n### END SOLUTION")

@@ -2,7 +2,7 @@
 
 Each graded solution cell names, in ``metadata["ivrkit"]["kit_answers"]``, the kit functions that
 implement its exercise's method (the student notebook carries the same metadata). The grader
-scores a function that reaches them 0 on that exercise (:mod:`ivrkit.grading`);
+scores a function that reaches them 0 on that exercise (the grader, instructors' install);
 :class:`AnswerWatch` lets :func:`ivrkit.coursework.check_my_work` warn the student first, by
 watching the visible tests run: a call of a listed function while one of the exercise's own
 functions is on the stack is a warning.
@@ -58,7 +58,7 @@ def resolve_name(dotted):
         try:
             for part in parts[cut:]:
                 value = getattr(value, part, None)
-        except ImportError:  # `ivrkit.vision` in the student kit, which does not hold it
+        except ImportError:  # a reference module, in the student kit (which does not hold it)
             return None
         return value
     return None

@@ -6,7 +6,7 @@ read-only instructor material. Inside cells, ``### BEGIN SOLUTION`` / ``### END 
 ``### BEGIN HIDDEN TESTS`` / ``### END HIDDEN TESTS`` mark regions. A marker line is a comment
 line that says exactly one of the four markers (``### BEGIN SOLUTION``, ``# BEGIN SOLUTION`` and
 ``#BEGIN SOLUTION`` are the same marker). The release step (:mod:`ivrkit.coursework`) and
-grading (:mod:`ivrkit.grading`) both read cells through these functions.
+grading (the instructors' install) both read cells through these functions.
 """
 
 import re

@@ -18,7 +18,7 @@ metadata stays, so an nbgrader course recognises the cells. :func:`release` does
 
 A marker line is a comment line that says exactly one of the four markers (``### BEGIN
 SOLUTION``, ``# BEGIN SOLUTION`` and ``#BEGIN SOLUTION`` are the same marker). Like nbgrader, a
-solution cell without markers is replaced whole. Grading (:mod:`ivrkit.grading`) uses the same
+solution cell without markers is replaced whole. Grading (the instructors' install) uses the same
 parser to take the tests, hidden ones included, from the solution notebook.
 """
 

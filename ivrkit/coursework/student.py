@@ -2,7 +2,7 @@
 
 It runs in the student's own kernel, on the student's own functions, and shows a table; it never
 reads, runs or shows a hidden test. :class:`TestResult` and :func:`explain` (a failed test in a
-student's words) are shared with the grader (:mod:`ivrkit.grading`). Nothing here imports IPython
+student's words) are shared with the grader (the instructors' install). Nothing here imports IPython
 until a function that displays is called.
 """
 

@@ -22,8 +22,8 @@ the stages never see it.
 Where no stage is given, the simulator stands in (:mod:`ivrkit.standins`): observe reads the
 end effector, target and box from ``sim.truth()``, the controller follows pybullet's inverse
 kinematics, the end effector's prediction is pybullet's link state; ``run.stages`` says so, for
-figure titles. The kit's reference loop (:func:`ivrkit.control.follow_target`, instructors'
-side) is this loop with the reference's vision, controller and kinematics plugged in.
+figure titles. The reference loop, in the instructors' install (not the student kit), is this
+loop with the reference's vision, controller and kinematics plugged in.
 
 >>> import ivrkit
 >>> with ivrkit.Sim(image_size=32) as sim:

@@ -14,7 +14,7 @@ from ivrkit.checks import check_choice, check_int, check_number, check_q
 #: sitting on it would come within 1.24 m; kept out at 1.7 m it stays about 1.4 m clear.
 KEEP_OUT = 1.7
 
-#: Where the end effector is taken to be when vision does not find it (:mod:`ivrkit.control.estimates`).
+#: Where the end effector is taken to be when vision misses it (:attr:`ControlConfig.fallback`).
 FALLBACKS = ("fk", "hold")
 
 
@@ -24,8 +24,8 @@ class ControlConfig:
 
     Every field is also a keyword of :func:`follow_target`, which builds a config from them.
     ``kp``, ``kd``, ``damping``, ``nullspace``, ``avoid_gain`` and ``avoid_softness`` are the
-    settings of the kit's controller (:func:`ivrkit.control.pinv_controller`); a controller of
-    your own (``follow_target(..., controller=...)``) has its own.
+    settings of the reference controller (in the instructors' install, not the student kit); a
+    controller of your own (``follow_target(..., controller=...)``) has its own.
 
     Attributes
     ----------
@@ -34,7 +34,7 @@ class ControlConfig:
     kd : float, >= 0
         Feed-forward gain :math:`K_d` on the target's estimated velocity (1 follows it exactly).
     damping : float, >= 0, m/rad
-        :math:`k` of the damped pseudo-inverse (:func:`ivrkit.control.damped_pinv`).
+        :math:`k` of the damped pseudo-inverse (notebook 06's control law).
     rate : float, > 0, Hz
         Vision ticks per second (each renders both cameras).
     command_rate : float, >= rate, Hz
@@ -45,20 +45,20 @@ class ControlConfig:
         predictions are lines through them.
     gate : float, > 0, m
         An estimate further than this from its prediction is set aside
-        (:mod:`ivrkit.control.estimates`).
+        (:class:`ivrkit.loop.Track`).
     patience : int, >= 0
         After this many estimates set aside in a row, the next that agrees with the one before
         it (within ``gate``) starts the track again (:class:`ivrkit.loop.Track`).
     nullspace : bool
-        Add the null-space term that moves links 2 and 3 away from the box
-        (:func:`ivrkit.control.avoidance_velocity`).
+        Add the reference controller's null-space term that moves links 2 and 3 away from the
+        box (notebook 07's secondary task; a controller of your own adds its own).
     avoid_gain : float, >= 0, rad/s per m
         :math:`k_0` of the null-space objective.
     avoid_softness : float, > 0, m
         :math:`\\sigma` of the null-space objective's smooth minimum.
     keep_out : float >= 0, or None, m
         If > 0, the end effector aims at the target pushed out to this distance from the box's
-        surface (:func:`ivrkit.control.keep_out`). The end effector is the part of the arm
+        surface (:func:`ivrkit.loop.keep_out`). The end effector is the part of the arm
         nearest the box and the one part the null space cannot move, so to keep the *whole*
         arm away it has to give way. ``None`` means :data:`KEEP_OUT` with ``nullspace=True``
         and 0 (follow the target itself) without; :attr:`goal_keep_out` is what is used.

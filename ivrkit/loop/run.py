@@ -17,9 +17,9 @@ from ivrkit.loop.config import ControlConfig
 from ivrkit.workspace import workspace_distance
 from ivrkit.world import arm
 
-# Who runs each stage when follow_target is given none (Run.stages).
-_KIT_STAGES = {"observe": "the kit's vision.observe", "controller": "the kit's pinv_controller",
-               "forward_kinematics": "the kit's forward_kinematics"}
+# Who ran each stage of a made-up run (example_run): nobody.
+_MADE_UP = {stage: "made up (example_run)" for stage in ("observe", "controller",
+                                                          "forward_kinematics")}
 
 
 @dataclass(frozen=True, repr=False)
@@ -43,7 +43,7 @@ class Run:
         True gap between the arm (links and spheres) and the box.
     spheres : (n, 4, 3) float, m
         True centres of the yellow, blue, green and red spheres (for
-        :func:`ivrkit.control.nullspace.part_clearances`).
+        :func:`ivrkit.clearance.part_clearances`).
     joints : (n, 4) float, radians
         The true (measured) joint angles.
     end_effector_seen : (n,) bool
@@ -51,9 +51,8 @@ class Run:
     config : ControlConfig
     stages : dict str -> str
         Who ran each stage: ``{"observe": ..., "controller": ..., "forward_kinematics": ...}``,
-        e.g. ``"your controller"``
-        or ``"the kit's pinv_controller"`` (:func:`ivrkit.control.describe_stage`), for
-        figure titles.
+        e.g. ``"your controller"`` or ``"the simulator's inverse kinematics"``
+        (:func:`ivrkit.loop.describe_stage`), for figure titles; empty where nobody said.
 
     Examples
     --------
@@ -75,7 +74,7 @@ class Run:
     joints: np.ndarray
     end_effector_seen: np.ndarray
     config: ControlConfig
-    stages: dict = dataclasses.field(default_factory=lambda: dict(_KIT_STAGES))
+    stages: dict = dataclasses.field(default_factory=dict)
 
     def tracking_error(self):
         """Distance to the target beyond what the workspace allows, per tick, m.
@@ -148,4 +147,4 @@ def example_run(n=30):
     return Run(t=t, q=q, end_effector=spheres[:, 3], end_effector_estimate=spheres[:, 3],
                target=target, target_estimate=target, box=box, box_estimate=box,
                clearance=clearance, spheres=spheres, joints=q, end_effector_seen=np.ones(n, bool),
-               config=ControlConfig())
+               config=ControlConfig(), stages=dict(_MADE_UP))

@@ -42,8 +42,8 @@ def follow_target_signature():
 
 def run_loop(sim, seconds, config, *, sense, controller, labels, forward_kinematics,
              track=Track, progress=True):
-    """Run the closed loop with every stage given; what :func:`follow_target` and the reference's
-    :func:`ivrkit.control.follow_target` both run.
+    """Run the closed loop with every stage given; what :func:`follow_target` and the reference
+    loop (instructors' install) both run.
 
     Parameters
     ----------

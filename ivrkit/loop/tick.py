@@ -39,7 +39,7 @@ class Tick:
         long.
     goal : (3,) float, m
         Where the end effector should go: ``target``, or ``target`` pushed out to the loop's
-        ``keep_out`` distance from the box (:func:`ivrkit.control.keep_out`). Defaults to
+        ``keep_out`` distance from the box (:func:`ivrkit.loop.keep_out`). Defaults to
         ``target``.
     box : (3,) float or None, m
         Where the box is taken to be; None until vision has seen it.

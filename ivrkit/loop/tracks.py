@@ -19,7 +19,7 @@ class Track:
 
     Its prediction is a line through the accepted estimates, with :meth:`velocity` the line's
     slope: here the span's mean velocity (last minus first over the time between them); the
-    reference loop puts its own in (:mod:`ivrkit.control.estimates`). An estimate further than
+    reference loop (instructors' install) puts its own in. An estimate further than
     ``gate`` from the prediction is set aside; after ``patience`` in a row, one that agrees
     with the estimate set aside just before it (within ``gate``: two looks at the same thing)
     starts the track again from itself, so a track that went wrong recovers, and a single

@@ -1,8 +1,7 @@
 """Plots: display only (matplotlib). Every function takes ``ax=None``/``axes=None`` and returns them.
 
 - :mod:`ivrkit.plots.series` — rqt_plot-style time series, camera views, animations as GIFs;
-- :mod:`ivrkit.plots.vision` — detections, colour labels, silhouette fits, template matches,
-  error plots and tables;
+- :mod:`ivrkit.plots.vision` — detections, colour labels, templates, error plots and tables;
 - :mod:`ivrkit.plots.control` — tracking, clearance, the FK table, the arm animation;
 - :mod:`ivrkit.plots.target` — template responses for the target notebook;
 - :mod:`ivrkit.plots.stages` — the student's own stages: their colour masks, their sphere
@@ -44,8 +43,6 @@ from ivrkit.plots.vision import (
                                   plot_joint_estimates,
                                   show_detections,
                                   show_labels,
-                                  show_silhouette_fit,
-                                  show_template_match,
                                   show_templates,
 )
 
@@ -55,6 +52,5 @@ __all__ = [
     "plot_clearance", "plot_error_against", "plot_errors", "plot_joint_estimates", "plot_joints",
     "plot_joints_against_bar", "plot_tracking", "plot_tracking_error", "plot_xyz", "rqt_plot",
     "shade_unreachable", "show_cameras", "show_centres", "show_detections", "show_labels",
-    "show_masks", "show_responses", "show_silhouette_fit",
-    "show_template_match", "show_templates", "topic",
+    "show_masks", "show_responses", "show_templates", "topic",
 ]

@@ -2,7 +2,7 @@
 
 Display only, like :mod:`ivrkit.plots` (whose rqt_plot style and topic names these reuse):
 every function takes ``ax=None`` (or ``axes=None``), draws, and returns the axes (or the
-animation, or the HTML text); the numbers come from :mod:`ivrkit.control` runs.
+animation, or the HTML text); the numbers come from runs of the closed loop (:mod:`ivrkit.loop`).
 
 >>> import numpy as np
 >>> html = fk_table_html([("0.5", "-0.5", "0.5", "-0.5")], np.zeros((1, 3)), np.ones((1, 3)))
@@ -120,7 +120,7 @@ def plot_tracking(run, axes=None, *, estimates=False, box=False):
 
     Parameters
     ----------
-    run : ivrkit.control.Run
+    run : ivrkit.loop.Run
     axes : three matplotlib Axes, optional
     estimates : bool
         Also draw what vision saw of the end effector and the target.
@@ -131,7 +131,7 @@ def plot_tracking(run, axes=None, *, estimates=False, box=False):
     -------
     axes : list of three matplotlib Axes
 
-    >>> from ivrkit.control import example_run   # the instructors' side: a run of the kit's loop
+    >>> from ivrkit.loop import example_run   # made up: no simulator runs
     >>> [ax.get_ylabel() for ax in plot_tracking(example_run(), box=True)]
     ['x (m)', 'y (m)', 'z (m)']
     """
@@ -192,7 +192,7 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
 
     Parameters
     ----------
-    run : ivrkit.control.Run
+    run : ivrkit.loop.Run
     ax : matplotlib Axes, optional
     after : float, seconds
         Start of the window the RMS in the title covers.
@@ -201,7 +201,7 @@ def plot_tracking_error(run, ax=None, *, after=3.0):
     -------
     ax : matplotlib Axes
 
-    >>> from ivrkit.control import example_run
+    >>> from ivrkit.loop import example_run
     >>> plot_tracking_error(example_run()).get_ylabel()
     'distance (m)'
     """
@@ -228,7 +228,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
 
     Parameters
     ----------
-    runs : dict str -> ivrkit.control.Run
+    runs : dict str -> ivrkit.loop.Run
         Label -> run.
     ax : matplotlib Axes, optional
     parts : sequence of str
@@ -239,7 +239,7 @@ def plot_clearance(runs, ax=None, *, parts=("green", "red", "link3")):
     -------
     ax : matplotlib Axes
 
-    >>> from ivrkit.control import example_run
+    >>> from ivrkit.loop import example_run
     >>> plot_clearance({"example": example_run()}).get_ylabel()
     'clearance to the box (m)'
     """
@@ -279,7 +279,7 @@ def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
 
     Parameters
     ----------
-    runs : dict str -> ivrkit.control.Run
+    runs : dict str -> ivrkit.loop.Run
         Label -> run; all with the same ticks (the same target and box), one arm colour each.
     frames : int
         Number of frames, spread evenly over the run.
@@ -292,7 +292,7 @@ def animate_run(runs, *, frames=40, size=(4.8, 4.0), dpi=60):
     matplotlib.animation.FuncAnimation
         Show it with :func:`ivrkit.plots.as_gif` (it plays offline).
 
-    >>> from ivrkit.control import example_run
+    >>> from ivrkit.loop import example_run
     >>> anim = animate_run({"example": example_run()}, frames=3)
     >>> "<script" in anim.to_jshtml()
     True

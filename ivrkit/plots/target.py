@@ -1,8 +1,8 @@
 """Drawing for the target notebook: template responses, and where a detector went wrong.
 
 Display only, like the rest of :mod:`ivrkit.plots`: every function takes ``axes=None``, draws,
-and returns the axes; the numbers come from the student's functions (notebook 04) or from
-:mod:`ivrkit.vision`.
+and returns the axes; the numbers come from the detector being shown (in notebook 04, the
+student's).
 
 >>> import numpy as np
 >>> mask = np.zeros((30, 30), bool)

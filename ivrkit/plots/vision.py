@@ -1,9 +1,9 @@
-"""Drawing for the vision notebooks: detections on camera frames, silhouette fits, template
-matching, and error tables and plots.
+"""Drawing for the vision notebooks: detections on camera frames, colour labels, templates,
+and error tables and plots.
 
 Display only, like :mod:`ivrkit.plots` (whose rqt_plot style and topic names these reuse):
 every function takes ``ax=None`` (or ``axes=None``), draws, and returns the axes (or the HTML
-text); the numbers come from :mod:`ivrkit.vision`. matplotlib is imported here and in the other
+text); the numbers come from the vision being shown (in notebooks 02-04, the student's). matplotlib is imported here and in the other
 ``plots`` modules only.
 
 >>> html = error_table_html({"naive": {"red": [0.1, 0.5]}, "pinhole": {"red": [0.01, 0.02]}})
@@ -15,7 +15,6 @@ import html as _html
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Circle
 
 from ivrkit import geometry
 from ivrkit.plots.series import CAMERA_TITLES, HALO, plot_joints, rqt_plot
@@ -77,7 +76,7 @@ def show_detections(images, found, *, truth=None, axes=None, zoom=None, titles=N
 
 
 def show_labels(image, labels, *, axes=None, zoom=None, title=None):
-    """The image next to a label for each pixel (as ``ivrkit.vision.colours.classify`` makes).
+    """The image next to a label for each pixel (as notebook 04's hue bands give them).
 
     Parameters
     ----------
@@ -120,115 +119,6 @@ def _pixel_axes(axes, zoom):
         ax.set_xlabel("u (px)")
         ax.set_ylabel("v (px)")
     return axes
-
-
-def show_silhouette_fit(image, blob, centre, *, truth=None, ax=None, margin=6):
-    """Zoom on one sphere: its pixels, its free and contact edges, the centroid and the fit.
-
-    Parameters
-    ----------
-    image : (H, W, 3) uint8 RGB
-    blob : ivrkit.vision.detection.Blob
-        The sphere's pixels and edges (:func:`ivrkit.vision.detection.blob`).
-    centre : (2,) float
-        The fitted centre (:func:`ivrkit.vision.detection.sphere_centre`).
-    truth : (2,) float, optional
-        The true projection of the sphere's centre.
-    ax : matplotlib Axes, optional
-    margin : int, pixels
-        How much to show around the blob.
-
-    Returns
-    -------
-    ax : matplotlib Axes
-
-    >>> import cv2
-    >>> from ivrkit import vision
-    >>> image = np.full((40, 40, 3), 255, np.uint8)
-    >>> _ = cv2.circle(image, (20, 20), 8, (0, 0, 255), -1)
-    >>> found = vision.blob(vision.classify(image), "blue")
-    >>> ax = show_silhouette_fit(image, found, found.centroid, truth=(20, 20))
-    >>> ax.get_xlabel()
-    'u (px)'
-    """
-    if ax is None:
-        _, ax = plt.subplots(figsize=(4.5, 4.5))
-    low = blob.pixels.min(axis=0) - margin
-    high = blob.pixels.max(axis=0) + margin
-    ax.imshow(image)
-    ax.plot(*blob.edges[blob.free].T, ".", ms=3, color="black", label="edge against background")
-    ax.plot(*blob.edges[~blob.free].T, ".", ms=3, color="magenta", label="edge against a part")
-    ax.plot(*blob.centroid, "s", ms=6, mfc="none", color="white", mew=1.5,
-            label="centroid of the pixels")
-    if centre is not None:
-        radius = np.median(np.linalg.norm(blob.edges[blob.free] - centre, axis=1)) if \
-            blob.free.any() else np.sqrt(len(blob.pixels) / np.pi)
-        ax.add_patch(Circle(centre, radius, fill=False, color="cyan", lw=1.2))
-        ax.plot(*centre, "+", ms=10, mew=1.8, color="cyan", label="silhouette fit")
-    if truth is not None:
-        ax.plot(*truth, "x", ms=8, mew=1.5, color="black", label="truth")
-    ax.set_xlim(low[0], high[0])
-    ax.set_ylim(high[1], low[1])
-    ax.set_xlabel("u (px)")
-    ax.set_ylabel("v (px)")
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
-    return ax
-
-
-def show_template_match(image, match, *, found=None, axes=None):
-    """Three panels for target detection: the orange mask, each template's response, and the
-    chosen sphere and box.
-
-    Parameters
-    ----------
-    image : (H, W, 3) uint8 RGB
-    match : ivrkit.vision.matching.TemplateMatch
-        What :func:`ivrkit.vision.matching.match_templates` saw in ``image``.
-    found : dict str -> (2,) float or None, optional
-        The refined ``"target"`` and ``"box"`` pixels, marked on the image panel.
-    axes : four matplotlib Axes, optional
-        The image, the mask, the sphere response and the box response.
-
-    Returns
-    -------
-    axes : list of four matplotlib Axes
-
-    >>> import cv2
-    >>> from ivrkit import vision
-    >>> image = np.full((800, 800, 3), 255, np.uint8)
-    >>> _ = cv2.circle(image, (50, 40), 11, (255, 153, 25), -1)
-    >>> axes = show_template_match(image, vision.match_templates(image))
-    >>> axes[2].get_title()
-    'sphere template score'
-    """
-    if axes is None:
-        _, axes = plt.subplots(1, 4, figsize=(15, 3.6), layout="constrained")
-    u0, v0 = match.offset
-    height, width = match.mask.shape
-    extent = (u0 - 0.5, u0 + width - 0.5, v0 + height - 0.5, v0 - 0.5)
-    axes[0].imshow(image[v0:v0 + height, u0:u0 + width], extent=extent)
-    axes[0].set_title("image", fontsize=10)
-    axes[1].imshow(match.mask, cmap="Oranges", vmin=0, vmax=1.3, extent=extent)
-    axes[1].set_title("orange mask (hue 9-24)", fontsize=10)
-    for ax, response, name in ((axes[2], match.sphere_response, "sphere"),
-                               (axes[3], match.box_response, "box")):
-        shown = ax.imshow(response, cmap="viridis", vmin=-0.2, vmax=1.0, extent=extent)
-        ax.set_title(f"{name} template score", fontsize=10)
-        plt.colorbar(shown, ax=ax, shrink=0.85)
-    for ax in axes:
-        for name, uv in (("sphere", match.sphere), ("box", match.box)):
-            if uv is not None:
-                ax.plot(*uv, "+", ms=12, mew=2, color=PART_COLOURS["target" if name == "sphere"
-                                                                   else "box"])
-        ax.set_xlabel("u (px)")
-    axes[0].set_ylabel("v (px)")
-    if found:
-        for part, uv in found.items():
-            if uv is not None:
-                axes[0].plot(*uv, "o", ms=14, mfc="none", mew=1.5, color=PART_COLOURS[part],
-                             label=f"{part}")
-        axes[0].legend(loc="lower left", fontsize=7)
-    return list(axes)
 
 
 def show_templates(templates, *, axes=None):

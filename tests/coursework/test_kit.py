@@ -308,6 +308,52 @@ def test_the_kit_imports_no_module_of_the_instructors_side(kit_python):
         "the same id must give the same world in the kit and in the repository")
 
 
+def help_texts(source):
+    """The docstrings and comments of a module's ``source``: what ``help()`` and a reader see,
+    not its code (``__main__``'s table names the instructors' commands in order to leave them
+    out)."""
+    import ast
+    import io
+    import tokenize
+
+    texts = [token.string for token in tokenize.generate_tokens(io.StringIO(source).readline)
+             if token.type == tokenize.COMMENT]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            texts.append(ast.get_docstring(node) or "")
+        elif isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(
+                node.value.value, str):  # an attribute's docstring
+            texts.append(node.value.value)
+    return texts
+
+
+def test_the_wheels_help_names_no_module_it_lacks(kit):
+    """What ``help()`` shows a student (docstrings, and comments beside the code) names only
+    modules the student kit holds: a name such as ``ivrkit.control.damped_pinv`` would point at
+    the instructors' side, and at an answer."""
+    (wheel,) = (kit / "wheels").glob("*.whl")
+    with zipfile.ZipFile(wheel) as archive:
+        sources = {name: archive.read(name).decode() for name in archive.namelist()
+                   if name.endswith(".py")}
+    held = {name.removesuffix(".py").removesuffix("/__init__").replace("/", ".")
+            for name in sources}
+    repository = {".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+                  for path in (ROOT / "ivrkit").rglob("*.py")}
+    assert {"ivrkit.vision", "ivrkit.control.pinv"} <= repository - held
+    named, lacking = set(), set()
+    for name, source in sorted(sources.items()):
+        for text in help_texts(source):
+            for dotted in re.findall(r"\bivrkit(?:\.\w+)+", text):
+                parts = dotted.split(".")
+                module = next(".".join(parts[:k]) for k in range(len(parts), 0, -1)
+                              if ".".join(parts[:k]) in repository)
+                named.add(dotted)
+                if module not in held:
+                    lacking.add(f"{name} names {dotted}")
+    assert {"ivrkit.loop.follow_target", "ivrkit.standins"} <= named, sorted(named)
+    assert not lacking, "the kit's help names what it does not hold:\n" + "\n".join(sorted(lacking))
+
+
 def test_the_wheel_describes_the_kit_and_needs_no_instructors_package(kit):
     (wheel,) = (kit / "wheels").glob("*.whl")
     with zipfile.ZipFile(wheel) as archive:
