@@ -151,3 +151,48 @@ def test_after_patience_a_lone_stray_still_does_not_become_the_track():
     used = _feed(track, [0.0, 0.1, 0.2, 2.0, -2.0, 4.0, 0.6])
     assert used[3:6] == pytest.approx([0.3, 0.4, 0.5]), f"expected every stray set aside, got {used}"
     assert used[6] == pytest.approx(0.6), f"expected the track kept, got {used}"
+
+
+def test_estimates_that_jump_about_never_take_the_track_however_long_they_last():
+    # The arm across the target: for 1.5 s vision puts the object 0.5-0.7 m off, jumping from
+    # tick to tick (every other estimate within the gate of the one before), then sees it again.
+    # The jumps are no moving object: the track holds its line through them, then takes the
+    # object back where the line says.
+    track = loop.Track(window=5, gate=0.2, patience=3)
+    truth = [0.1 * k for k in range(25)]
+    fooled = [x + (0.6 + 0.09 * (-1) ** k if 5 <= k < 20 else 0.0) for k, x in enumerate(truth)]
+    used = _feed(track, fooled)
+    assert used == pytest.approx(truth), f"expected the line held through the jumps, got {used}"
+
+
+def test_estimates_set_aside_that_move_together_take_the_track_with_their_velocity():
+    # The track had the object wrong (standing at 0), while it moves at 1 m/s from 3.0: once more
+    # than `patience` estimates set aside agree as a moving object, they are the track, line and
+    # velocity, and the next estimate is accepted on that line.
+    # The loop's own settings (a window shorter than the patience): patience 10, window 5.
+    track = loop.Track(window=5, gate=0.2, patience=10)
+    moving = [3.0 + 0.1 * k for k in range(14)]
+    used = _feed(track, [0.0, 0.0, 0.0] + moving)
+    assert used[3:13] == pytest.approx([0.0] * 10), f"expected 10 set aside, got {used}"
+    assert used[13:] == pytest.approx(moving[10:]), f"expected the moving estimates taken, got {used}"
+    assert track.velocity() == pytest.approx([1.0, 0.0, 0.0]), "expected the new line's velocity"
+
+
+def test_estimates_at_the_gates_edge_are_used_but_do_not_turn_the_line():
+    # Moving at 1 m/s; two estimates 0.15 m ahead (within the 0.2 m gate, beyond half of it):
+    # they are where the object is taken to be on their ticks, but the line keeps its velocity.
+    track = loop.Track(window=5, gate=0.2, patience=10)
+    seen = [0.1 * k + (0.15 if k in (5, 6) else 0.0) for k in range(7)]
+    used = _feed(track, seen)
+    assert used == pytest.approx(seen), f"expected every estimate used, got {used}"
+    assert track.velocity() == pytest.approx([1.0, 0.0, 0.0]), "expected the line's velocity kept"
+    assert track.times[-1] == pytest.approx(0.4), "expected the edge estimates kept off the line"
+
+
+def test_a_line_that_has_predicted_for_long_takes_any_estimate_in_the_gate():
+    # The object unseen for a second: the line, 0.4 s long, has predicted 1 s ahead, so an
+    # estimate 0.15 m off it (within the gate) renews it.
+    track = loop.Track(window=5, gate=0.2, patience=10)
+    _feed(track, [0.1 * k for k in range(5)] + [None] * 10)
+    assert track.update(1.5, np.array([1.65, 0.0, 0.0])).tolist() == [1.65, 0.0, 0.0]
+    assert track.times[-1] == 1.5, f"expected the estimate on the line, got times {track.times}"

@@ -13,11 +13,15 @@ history predicts the object to be,
     v = \\frac{\\sum_i (t_i - \\bar t)(x_i - \\bar x)}{\\sum_i (t_i - \\bar t)^2},
 
 (the least-squares line through the last few estimates), and otherwise replaced by the
-prediction. An estimate nearer to where the *other* orange object is predicted is that object
-and is never accepted. After ``patience`` rejections in a row an estimate that agrees (within
-the gate) with the one rejected just before it, and is not the other object, starts the track
-again from itself, so a track that went wrong recovers and a single stray estimate does not. The same slope :math:`v` is the target velocity
-:math:`\\dot x_d` of the control law.
+prediction. An accepted estimate joins the line only within half the gate (or when the line has
+had none for longer than it spans), so that one or two at the gate's edge do not turn it. An
+estimate nearer to where the *other* orange object is predicted is that object and is never
+accepted. The estimates rejected since the last accepted one form a track of their own, started
+again by any that is not within the gate of that track's line; once it holds more than
+``patience`` of them it replaces the old one, line and velocity. So a track that went wrong
+recovers on estimates that move together, while a stray, or the jumps vision makes while the
+arm crosses the sphere, never becomes the track. The same slope :math:`v` is the target
+velocity :math:`\\dot x_d` of the control law.
 
 The end effector has a better prediction than its history: forward kinematics of the joint
 angles the controller commanded. With ``fallback="fk"`` vision's red sphere is used when it

@@ -44,11 +44,12 @@ class ControlConfig:
         ``recent_target``, whose slope is the kit's :math:`\\dot x_d`, and both tracks'
         predictions are lines through them.
     gate : float, > 0, m
-        An estimate further than this from its prediction is set aside
-        (:class:`ivrkit.loop.Track`).
+        An estimate further than this from its prediction is set aside; one further than half
+        of it is used but kept off the track's line (:class:`ivrkit.loop.Track`).
     patience : int, >= 0
-        After this many estimates set aside in a row, the next that agrees with the one before
-        it (within ``gate``) starts the track again (:class:`ivrkit.loop.Track`).
+        Once more than this many estimates set aside since the last accepted one (and at least
+        two) agree with each other as a moving object does, each within ``gate`` of the line
+        through those before it, they replace the track (:class:`ivrkit.loop.Track`).
     nullspace : bool
         Add the reference controller's null-space term that moves links 2 and 3 away from the
         box (notebook 07's secondary task; a controller of your own adds its own).

@@ -44,10 +44,11 @@ class Tick:
     box : (3,) float or None, m
         Where the box is taken to be; None until vision has seen it.
     recent_t : (k,) float, s
-        Times of the target's last ``k >= 1`` accepted estimates, oldest first (the last is
-        ``t`` unless this tick's estimate was set aside). Defaults to ``[t]``.
+        Times of the target's last ``k >= 1`` estimates on its track's line, oldest first (the
+        last is ``t`` unless this tick's estimate was set aside or kept off the line, see
+        :class:`ivrkit.loop.Track`). Defaults to ``[t]``.
     recent_target : (k, 3) float, m
-        Those estimates; ``recent_target[-1]`` is ``target`` when it was accepted. Defaults
+        Those estimates; ``recent_target[-1]`` is ``target`` when it joined the line. Defaults
         to ``[target]``.
 
     All arrays are read-only copies. Build one yourself to try a controller:

@@ -17,19 +17,30 @@ import numpy as np
 class Track:
     """Accepted estimates of one moving object (the loop's own bookkeeping).
 
-    Its prediction is a line through the accepted estimates, with :meth:`velocity` the line's
-    slope: here the span's mean velocity (last minus first over the time between them); the
-    reference loop (instructors' install) puts its own in. An estimate further than
-    ``gate`` from the prediction is set aside; after ``patience`` in a row, one that agrees
-    with the estimate set aside just before it (within ``gate``: two looks at the same thing)
-    starts the track again from itself, so a track that went wrong recovers, and a single
-    stray estimate (the arm across the target) never becomes the track.
+    Its prediction is a line through the last ``window`` accepted estimates, with
+    :meth:`velocity` the line's slope: here the span's mean velocity (last minus first over the
+    time between them); the reference loop (instructors' install) puts its own in.
+
+    An estimate within ``gate`` of the prediction is accepted: it is where the object is now.
+    It joins the line only if it is within half the gate, or if the line is predicting further
+    ahead than it is long (nothing has joined it for a while), so that one or two estimates at
+    the gate's edge (vision a little wrong while the arm crosses the sphere) do not turn the
+    line's velocity and carry the prediction off.
+
+    An estimate further than ``gate`` from the prediction is set aside. The estimates set aside
+    since the last accepted one are a track of their own (:attr:`challenger`), started again by
+    any that is further than ``gate`` from its line; once it holds more than ``patience`` of
+    them (and at least two), it replaces this track. So a track that went wrong recovers on
+    estimates that agree with each other as a moving object does, line and velocity included,
+    while a stray, or the jumps of an arm across the target, never becomes the track.
 
     >>> track = Track(window=5, gate=0.5, patience=3)
     >>> for t in (0.0, 0.1, 0.2):
     ...     _ = track.update(t, np.array([t, 0.0, 0.0]))
     >>> track.predict(0.3).round(6).tolist(), track.update(0.3, np.array([2.0, 0.0, 0.0])).tolist()
     ([0.3, 0.0, 0.0], [0.3, 0.0, 0.0])
+    >>> len(track.challenger.times)   # the estimate set aside, kept as a track of its own
+    1
     """
 
     window: int
@@ -37,9 +48,11 @@ class Track:
     patience: int
     times: list = field(default_factory=list)
     points: list = field(default_factory=list)
-    misses: int = 0
-    #: The last estimate set aside, ``(3,)``, or None.
-    aside: np.ndarray = None
+    #: The estimates set aside since the last accepted one that agree with each other, as a
+    #: track of the same kind (its last ``window``), or None.
+    challenger: "Track" = None
+    #: How many estimates :attr:`challenger` has taken.
+    challenges: int = 0
 
     def velocity(self):
         if len(self.times) < 2:
@@ -63,24 +76,45 @@ class Track:
         accepted.
         """
         predicted = self.predict(t)
-        mistaken = (estimate is not None and predicted is not None and rival is not None
-                    and np.linalg.norm(estimate - rival) < np.linalg.norm(estimate - predicted))
-        near = estimate is not None and (
-            predicted is None or np.linalg.norm(estimate - predicted) <= self.gate)
-        confirmed = (estimate is not None and self.misses >= self.patience
-                     and self.aside is not None
-                     and np.linalg.norm(estimate - self.aside) <= self.gate)
-        if mistaken or not (near or confirmed):
-            self.misses += 1
-            self.aside = None if estimate is None or mistaken else np.asarray(estimate, float)
+        if estimate is None:
             return predicted
-        if not near:  # confirmed: the old history is what went wrong, start again here
-            self.times, self.points = [], []
-        self.misses, self.aside = 0, None
+        estimate = np.asarray(estimate, dtype=float)
+        if (predicted is not None and rival is not None
+                and np.linalg.norm(estimate - rival) < np.linalg.norm(estimate - predicted)):
+            return predicted  # the other object
+        off = None if predicted is None else np.linalg.norm(estimate - predicted)
+        if off is None or off <= self.gate:
+            self.challenger, self.challenges = None, 0
+            if off is None or off <= self.gate / 2 or self._stale(t):
+                self._append(t, estimate)
+            return estimate
+        self._challenge(t, estimate)
+        if self.challenges > max(self.patience, 1):
+            # The estimates set aside agree with each other: they are the object, and this
+            # track's line went wrong. Take theirs, with its velocity.
+            self.times, self.points = self.challenger.times, self.challenger.points
+            self.challenger, self.challenges = None, 0
+            return estimate
+        return predicted
+
+    def _stale(self, t):
+        """Whether the line is predicting further ahead than it is long."""
+        return t - self.times[-1] > self.times[-1] - self.times[0]
+
+    def _append(self, t, estimate):
         self.times.append(t)
-        self.points.append(np.asarray(estimate, dtype=float))
+        self.points.append(estimate)
         del self.times[:-self.window], self.points[:-self.window]
-        return self.points[-1]
+
+    def _challenge(self, t, estimate):
+        """Add an estimate set aside to :attr:`challenger`, or start it again from it."""
+        challenger = self.challenger
+        expected = None if challenger is None else challenger.predict(t)
+        if expected is None or np.linalg.norm(estimate - expected) > self.gate:
+            challenger = self.challenger = type(self)(self.window, self.gate, self.patience)
+            self.challenges = 0
+        challenger._append(t, estimate)
+        self.challenges += 1
 
 
 def _new_tracks(config, track=Track):
