@@ -180,6 +180,37 @@ def test_an_interrupted_render_leaves_the_sim_usable_and_no_stray_worker():
     assert stray == [], f"workers left running: {stray}"
 
 
+
+def test_an_interrupt_between_two_reads_of_a_reply_stops_the_worker(monkeypatch):
+    """A Ctrl-C that lands after one read of the worker's reply and before the next leaves the
+    rest of the reply in the pipe: the worker is stopped and another started, never read out of
+    step (the next read would take image bytes for a reply's header)."""
+    from ivrkit.render.worker import RenderWorker
+
+    with Sim(SIZE, parallel_render=True) as sim, Sim(SIZE, parallel_render=False) as serial:
+        sim.render()
+        sim.render()
+        first, reads = sim.render_worker_pid, []
+        read = RenderWorker._read
+
+        def read_then_interrupt(self, buffer):
+            read(self, buffer)
+            reads.append(len(buffer))
+            if len(reads) == 1:
+                raise KeyboardInterrupt  # just after the reply's header came in
+
+        monkeypatch.setattr(RenderWorker, "_read", read_then_interrupt)
+        with pytest.raises(KeyboardInterrupt):
+            sim.render()
+        monkeypatch.undo()
+        assert not running(first), "expected the worker out of step stopped"
+        for world in (sim, serial):
+            world.command(trajectories.sinusoidal_joints(world.t))
+            world.step(0.1)
+        for _ in range(2):  # the first render starts a new worker, the second uses it
+            assert_same(sim.render(), serial.render(), "after an interrupt between two reads")
+        assert sim.render_worker_pid not in (None, first), "expected a new worker drawing"
+
 PARENT = """
 import sys, time
 import ivrkit

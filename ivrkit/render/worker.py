@@ -225,18 +225,24 @@ class RenderWorker:
         RuntimeError
             If the worker has stopped (it is closed; the Sim falls back to drawing it itself).
         """
-        if not self._ready:
-            self._read(bytearray(1))
-            self._ready = True
-        image, number = np.empty((self.size, self.size, 3), dtype=np.uint8), np.zeros(2, "<f8")
-        while True:  # replies come in order: older ones are skipped
-            self._read(memoryview(number).cast("B"))
-            self._read(memoryview(image).cast("B"))
-            extra = bytearray(int(number[1]))
-            if extra:
-                self._read(extra)
-            if number[0] == self._sequence:
-                return image, (pickle.loads(extra) if extra else None)
+        try:
+            if not self._ready:
+                self._read(bytearray(1))
+                self._ready = True
+            image, number = np.empty((self.size, self.size, 3), np.uint8), np.zeros(2, "<f8")
+            while True:  # replies come in order: older ones are skipped
+                self._read(memoryview(number).cast("B"))
+                self._read(memoryview(image).cast("B"))
+                extra = bytearray(int(number[1]))
+                if extra:
+                    self._read(extra)
+                if number[0] == self._sequence:
+                    return image, (pickle.loads(extra) if extra else None)
+        except BaseException:
+            # An interrupt between two reads leaves the rest of a reply in the pipe, where the
+            # next read would take it for the start of one: stop the worker (a new one starts).
+            self.close()
+            raise
 
     @property
     def closed(self):
@@ -269,13 +275,16 @@ class RenderWorker:
             pass
 
     def _send(self, data):
+        """Write ``data`` to the worker; an interrupt may leave half a message: stop the worker."""
         try:
             view = memoryview(data)
             while view:
                 view = view[self._process.stdin.write(view):]
-        except (OSError, ValueError, AttributeError) as error:
+        except BaseException as error:
             self.close()
-            raise RuntimeError(f"the render worker has stopped ({error})") from error
+            if isinstance(error, (OSError, ValueError, AttributeError)):
+                raise RuntimeError(f"the render worker has stopped ({error})") from error
+            raise
 
     def _read(self, buffer):
         """Fill ``buffer`` from the worker; on an interrupt the stream is lost: stop the worker."""
