@@ -196,3 +196,14 @@ def test_a_line_that_has_predicted_for_long_takes_any_estimate_in_the_gate():
     _feed(track, [0.1 * k for k in range(5)] + [None] * 10)
     assert track.update(1.5, np.array([1.65, 0.0, 0.0])).tolist() == [1.65, 0.0, 0.0]
     assert track.times[-1] == 1.5, f"expected the estimate on the line, got times {track.times}"
+
+
+def test_near_misses_that_agree_take_the_track_without_waiting_for_patience():
+    # The line has drifted 0.25 m ahead of the object (beyond the 0.2 m gate, within twice it):
+    # three estimates in a row that agree with each other replace it, not eleven.
+    track = loop.Track(window=5, gate=0.2, patience=10)
+    seen = [0.1 * k for k in range(5)] + [0.1 * k - 0.25 for k in range(5, 9)]
+    used = _feed(track, seen)
+    assert used[5:7] == pytest.approx([0.5, 0.6]), f"expected two set aside, got {used}"
+    assert used[7:] == pytest.approx(seen[7:]), f"expected the near misses taken, got {used}"
+    assert track.velocity() == pytest.approx([1.0, 0.0, 0.0]), "expected their line's velocity"

@@ -18,7 +18,8 @@ had none for longer than it spans), so that one or two at the gate's edge do not
 estimate nearer to where the *other* orange object is predicted is that object and is never
 accepted. The estimates rejected since the last accepted one form a track of their own, started
 again by any that is not within the gate of that track's line; once it holds more than
-``patience`` of them it replaces the old one, line and velocity. So a track that went wrong
+``patience`` of them (or three near misses, within twice the gate) it replaces the old one, line
+and velocity. So a track that went wrong
 recovers on estimates that move together, while a stray, or the jumps vision makes while the
 arm crosses the sphere, never becomes the track. The same slope :math:`v` is the target
 velocity :math:`\\dot x_d` of the control law.

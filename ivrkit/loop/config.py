@@ -49,7 +49,8 @@ class ControlConfig:
     patience : int, >= 0
         Once more than this many estimates set aside since the last accepted one (and at least
         two) agree with each other as a moving object does, each within ``gate`` of the line
-        through those before it, they replace the track (:class:`ivrkit.loop.Track`).
+        through those before it, they replace the track; three that also lie within twice
+        ``gate`` of its prediction replace it at once (:class:`ivrkit.loop.Track`).
     nullspace : bool
         Add the reference controller's null-space term that moves links 2 and 3 away from the
         box (notebook 07's secondary task; a controller of your own adds its own).

@@ -13,6 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: Near misses in a row (set aside, but within twice the gate, and agreeing with each other)
+#: after which they replace the track without waiting for ``patience``: the line has drifted.
+NEAR_MISSES = 3
+
+
 @dataclass
 class Track:
     """Accepted estimates of one moving object (the loop's own bookkeeping).
@@ -30,9 +35,11 @@ class Track:
     An estimate further than ``gate`` from the prediction is set aside. The estimates set aside
     since the last accepted one are a track of their own (:attr:`challenger`), started again by
     any that is further than ``gate`` from its line; once it holds more than ``patience`` of
-    them (and at least two), it replaces this track. So a track that went wrong recovers on
-    estimates that agree with each other as a moving object does, line and velocity included,
-    while a stray, or the jumps of an arm across the target, never becomes the track.
+    them (and at least two), or its last :data:`NEAR_MISSES` were all near misses (within twice
+    the gate of this track's prediction: the line has drifted), it replaces this track. So a
+    track that went wrong recovers on estimates that agree with each other as a moving object
+    does, line and velocity included, while a stray, or the jumps of an arm across the target,
+    never becomes the track.
 
     >>> track = Track(window=5, gate=0.5, patience=3)
     >>> for t in (0.0, 0.1, 0.2):
@@ -51,8 +58,10 @@ class Track:
     #: The estimates set aside since the last accepted one that agree with each other, as a
     #: track of the same kind (its last ``window``), or None.
     challenger: "Track" = None
-    #: How many estimates :attr:`challenger` has taken.
+    #: How many estimates :attr:`challenger` has taken, and how many of the last of them in a
+    #: row were near misses (within twice ``gate`` of this track's prediction).
     challenges: int = 0
+    near_misses: int = 0
 
     def velocity(self):
         if len(self.times) < 2:
@@ -84,16 +93,16 @@ class Track:
             return predicted  # the other object
         off = None if predicted is None else np.linalg.norm(estimate - predicted)
         if off is None or off <= self.gate:
-            self.challenger, self.challenges = None, 0
+            self.challenger, self.challenges, self.near_misses = None, 0, 0
             if off is None or off <= self.gate / 2 or self._stale(t):
                 self._append(t, estimate)
             return estimate
-        self._challenge(t, estimate)
-        if self.challenges > max(self.patience, 1):
+        self._challenge(t, estimate, near=off <= 2 * self.gate)
+        if self.challenges > max(self.patience, 1) or self.near_misses >= NEAR_MISSES:
             # The estimates set aside agree with each other: they are the object, and this
             # track's line went wrong. Take theirs, with its velocity.
             self.times, self.points = self.challenger.times, self.challenger.points
-            self.challenger, self.challenges = None, 0
+            self.challenger, self.challenges, self.near_misses = None, 0, 0
             return estimate
         return predicted
 
@@ -106,15 +115,16 @@ class Track:
         self.points.append(estimate)
         del self.times[:-self.window], self.points[:-self.window]
 
-    def _challenge(self, t, estimate):
+    def _challenge(self, t, estimate, near):
         """Add an estimate set aside to :attr:`challenger`, or start it again from it."""
         challenger = self.challenger
         expected = None if challenger is None else challenger.predict(t)
         if expected is None or np.linalg.norm(estimate - expected) > self.gate:
             challenger = self.challenger = type(self)(self.window, self.gate, self.patience)
-            self.challenges = 0
+            self.challenges = self.near_misses = 0
         challenger._append(t, estimate)
         self.challenges += 1
+        self.near_misses = self.near_misses + 1 if near else 0
 
 
 def _new_tracks(config, track=Track):
