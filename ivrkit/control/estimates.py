@@ -19,10 +19,9 @@ estimate nearer to where the *other* orange object is predicted is that object a
 accepted. The estimates rejected since the last accepted one form a track of their own, started
 again by any that is not within the gate of that track's line; once it holds more than
 ``patience`` of them (or three near misses, within twice the gate) it replaces the old one, line
-and velocity. So a track that went wrong
-recovers on estimates that move together, while a stray, or the jumps vision makes while the
-arm crosses the sphere, never becomes the track. The same slope :math:`v` is the target
-velocity :math:`\\dot x_d` of the control law.
+and velocity. So a track that went wrong recovers on estimates that move together, while a
+stray, or the jumps vision makes while the arm crosses the sphere, never becomes the track. The
+same slope :math:`v` is the target velocity :math:`\\dot x_d` of the control law.
 
 The end effector has a better prediction than its history: forward kinematics of the joint
 angles the controller commanded. With ``fallback="fk"`` vision's red sphere is used when it

@@ -93,7 +93,7 @@ class Track:
             return predicted  # the other object
         off = None if predicted is None else np.linalg.norm(estimate - predicted)
         if off is None or off <= self.gate:
-            self.challenger, self.challenges, self.near_misses = None, 0, 0
+            self._drop_challenger()
             if off is None or off <= self.gate / 2 or self._stale(t):
                 self._append(t, estimate)
             return estimate
@@ -102,7 +102,7 @@ class Track:
             # The estimates set aside agree with each other: they are the object, and this
             # track's line went wrong. Take theirs, with its velocity.
             self.times, self.points = self.challenger.times, self.challenger.points
-            self.challenger, self.challenges, self.near_misses = None, 0, 0
+            self._drop_challenger()
             return estimate
         return predicted
 
@@ -115,14 +115,16 @@ class Track:
         self.points.append(estimate)
         del self.times[:-self.window], self.points[:-self.window]
 
+    def _drop_challenger(self):
+        self.challenger, self.challenges, self.near_misses = None, 0, 0
+
     def _challenge(self, t, estimate, near):
         """Add an estimate set aside to :attr:`challenger`, or start it again from it."""
-        challenger = self.challenger
-        expected = None if challenger is None else challenger.predict(t)
+        expected = None if self.challenger is None else self.challenger.predict(t)
         if expected is None or np.linalg.norm(estimate - expected) > self.gate:
-            challenger = self.challenger = type(self)(self.window, self.gate, self.patience)
-            self.challenges = self.near_misses = 0
-        challenger._append(t, estimate)
+            self._drop_challenger()
+            self.challenger = type(self)(self.window, self.gate, self.patience)
+        self.challenger._append(t, estimate)
         self.challenges += 1
         self.near_misses = self.near_misses + 1 if near else 0
 

@@ -239,8 +239,9 @@ class RenderWorker:
                 if number[0] == self._sequence:
                     return image, (pickle.loads(extra) if extra else None)
         except BaseException:
-            # An interrupt between two reads leaves the rest of a reply in the pipe, where the
-            # next read would take it for the start of one: stop the worker (a new one starts).
+            # An interrupt during a read, or between two, leaves the rest of a reply in the pipe,
+            # where the next read would take it for the start of one: stop the worker (a new one
+            # starts).
             self.close()
             raise
 
@@ -287,7 +288,7 @@ class RenderWorker:
             raise
 
     def _read(self, buffer):
-        """Fill ``buffer`` from the worker; on an interrupt the stream is lost: stop the worker."""
+        """Fill ``buffer`` from the worker (:meth:`result` stops it on an interrupt)."""
         view, done = memoryview(buffer), 0
         try:
             while done < len(view):
@@ -295,11 +296,9 @@ class RenderWorker:
                 if not got:
                     raise EOFError("end of file")
                 done += got
-        except BaseException as error:
+        except (OSError, EOFError, ValueError, AttributeError) as error:
             self.close()
-            if isinstance(error, (OSError, EOFError, ValueError, AttributeError)):
-                raise RuntimeError(f"the render worker has stopped ({error})") from error
-            raise
+            raise RuntimeError(f"the render worker has stopped ({error})") from error
 
 
 def serve():

@@ -316,15 +316,12 @@ def help_texts(source):
     import io
     import tokenize
 
-    texts = [token.string for token in tokenize.generate_tokens(io.StringIO(source).readline)
-             if token.type == tokenize.COMMENT]
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
-            texts.append(ast.get_docstring(node) or "")
-        elif isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(
-                node.value.value, str):  # an attribute's docstring
-            texts.append(node.value.value)
-    return texts
+    comments = [token.string for token in tokenize.generate_tokens(io.StringIO(source).readline)
+                if token.type == tokenize.COMMENT]
+    docstrings = [node.value.value for node in ast.walk(ast.parse(source))  # a string alone
+                  if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+                  and isinstance(node.value.value, str)]
+    return comments + docstrings
 
 
 def test_the_wheels_help_names_no_module_it_lacks(kit):
